@@ -11,10 +11,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <random>
+#include <algorithm>
 #include <string>
 #include <vector>
 
 #include "kernels/packing.hpp"
+#include "kernels/forces.hpp"
 
 namespace {
 
@@ -111,6 +113,26 @@ int main(int argc, char** argv) {
                 dist.c_str(), n, static_cast<unsigned long long>(opt.seed), p.threads, p.packing_density, p.upper_bound,
                 p.max_relative_overlap, p.seconds, p.steps, p.neighbour_rebuilds, p.grid_levels, dmax / dmin,
                 dmax / p.box_length, 1e6 * p.seconds / (static_cast<double>(p.steps) * static_cast<double>(n)), p.pairs_per_sphere);
+    if (std::getenv("RESOS_CONTACTS")) {
+      const double L = p.box_length, tol = 1e-3;
+      std::vector<int> z(n, 0);
+      for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = i + 1; j < n; ++j) {
+          double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
+          dx -= L * std::nearbyint(dx / L); dy -= L * std::nearbyint(dy / L); dz -= L * std::nearbyint(dz / L);
+          const double sg = 0.5 * (d[i] + d[j]);
+          if ((std::sqrt(dx * dx + dy * dy + dz * dz) - sg) / sg < tol) { ++z[i]; ++z[j]; }
+        }
+      std::vector<std::size_t> o(n);
+      for (std::size_t i = 0; i < n; ++i) o[i] = i;
+      std::sort(o.begin(), o.end(), [&](auto a, auto b) { return d[a] < d[b]; });
+      double vt = 0; for (double x : d) vt += x * x * x;
+      for (int b = 0; b < 10; ++b) {
+        double zs = 0, rat = 0, v = 0; std::size_t c = 0;
+        for (std::size_t k = b * n / 10; k < (b + 1) * n / 10; ++k) { zs += z[o[k]]; rat += z[o[k]] < 4; v += d[o[k]] * d[o[k]] * d[o[k]]; ++c; }
+        std::fprintf(stderr, "decile %d d=%.3f..%.3f vol=%.3f Z=%.2f rattlers=%.2f\n", b, d[o[b * n / 10]], d[o[(b + 1) * n / 10 - 1]], v / vt, zs / c, rat / c);
+      }
+    }
     std::fflush(stdout);
     ++opt.seed;
   }

@@ -69,8 +69,7 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
 #pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(px, py, pz, pk : 64)
       for (std::size_t k = 0; k < m; ++k) {
         const std::size_t i = static_cast<std::size_t>(bi[k]), j = static_cast<std::size_t>(bj[k]);
-        const PairForce q = overlap_pair(x[i] - x[j], y[i] - y[j], z[i] - z[j], scale * (rad[i] + rad[j]),
-                                           2.0 * scale * std::min(rad[i], rad[j]));
+        const PairForce q = overlap_pair(x[i] - x[j], y[i] - y[j], z[i] - z[j], scale * (rad[i] + rad[j]));
         energy += q.delta * q.delta;
         max_overlap = std::max(max_overlap, q.delta);
         force2 += q.f * q.f;

@@ -17,30 +17,29 @@ struct ForceSums {
   double pair_force2 = 0;     // Σ_pairs |f_ij|², scale of the forces for the jamming test
 };
 
-// The overlap law of one pair (i, j), from d = x_i − x_j wrapped to the minimum image,
-// σ = R_i + R_j and the overlap's scale w = 2·min(R_i, R_j): with h = max(0, σ − r) the
-// overlap, δ = h/w, U_ij = δ², F_i = 2δ/(w r)·d = −F_j, and the pair's contact stiffness 2/w².
-// For equal spheres w = σ and this is DESIGN §9's U = (1 − r/σ)². Against a larger sphere the
-// overlap is measured on the smaller one: a small sphere pressed into a large one is as stiff
-// as against its own kind (hard spheres), where (1 − r/σ)² would let it sink in softly and
-// relax (R/r)² times slower. δ ≥ h/σ, so a state valid in δ is valid in DESIGN's relative
-// overlap (what the independent check measures). Written once for the CPU and device kernels.
+// The overlap law of one pair (i, j) (DESIGN §9), from d = x_i − x_j wrapped to the minimum
+// image and σ = R_i + R_j: with δ = max(0, 1 − r/σ) the relative overlap, U_ij = δ²,
+// F_i = 2δ/(σ r)·d = −F_j, and the pair's contact stiffness 2/σ². Written once for the CPU and
+// device kernels. (An overlap measured on the smaller sphere, h/(2 min R), was tried: it made
+// small spheres wedged between large ones so stiff that they held the large ones apart — a
+// log-uniform PSD of size ratio 100 jammed at 0.60 against 0.66 with this law; see
+// docs/engine.md.)
 struct PairForce {
   double fx, fy, fz;  // force on i
-  double stiffness;   // 2/w² in contact, else 0
-  double delta;       // overlap δ = h/w
-  double f;           // |F| = 2δ/w
+  double stiffness;   // 2/σ² in contact, else 0
+  double delta;       // relative overlap δ = 1 − r/σ (0 if apart)
+  double f;           // |F| = 2δ/σ
 };
 
-inline PairForce overlap_pair(double dx, double dy, double dz, double sigma, double width) {
+inline PairForce overlap_pair(double dx, double dy, double dz, double sigma) {
   dx -= std::floor(dx + 0.5);  // minimum image in the unit cube
   dy -= std::floor(dy + 0.5);
   dz -= std::floor(dz + 0.5);
   const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-  const double delta = std::max(0.0, sigma - r) / width;
-  const double f = 2.0 * delta / width;
+  const double delta = std::max(0.0, sigma - r) / sigma;
+  const double f = 2.0 * delta / sigma;
   const double c = r > 0.0 ? f / r : 0.0;
-  return {c * dx, c * dy, c * dz, delta > 0.0 ? 2.0 / (width * width) : 0.0, delta, f};
+  return {c * dx, c * dy, c * dz, delta > 0.0 ? 2.0 / (sigma * sigma) : 0.0, delta, f};
 }
 
 class ForceField {

@@ -82,8 +82,7 @@ ForceSums DeviceForceField::compute(const SphereState& s) {
       const std::size_t k = static_cast<std::size_t>(pair_of[e]);
       const std::size_t a = static_cast<std::size_t>(own[k]), b = static_cast<std::size_t>(nb[k]);
       // The pair as the CPU kernel sees it, d = x_a − x_b, so that F comes out bit for bit.
-      const PairForce q = overlap_pair(x[a] - x[b], y[a] - y[b], z[a] - z[b], scale * (rad[a] + rad[b]),
-                                           2.0 * scale * std::min(rad[a], rad[b]));
+      const PairForce q = overlap_pair(x[a] - x[b], y[a] - y[b], z[a] - z[b], scale * (rad[a] + rad[b]));
       if (a == i) {
         gx += q.fx; gy += q.fy; gz += q.fz;
         energy += q.delta * q.delta;

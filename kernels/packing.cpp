@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "kernels/contact_network.hpp"
 #include "kernels/fire.hpp"
 #include "kernels/initial_placement.hpp"
 #include "kernels/random.hpp"
@@ -287,9 +288,17 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
     s.scale = scale_for(phi);
     const long budget = std::min<long>(options.refine_budget, options.max_steps - total_steps);
     if (budget <= 0) throw std::runtime_error("packing engine: step limit reached (max_steps)");
-    const RelaxResult r = fire.relax(s, levels, list, forces, tol, budget,
-                                     [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
+    RelaxResult r = fire.relax(s, levels, list, forces, tol, budget,
+                               [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
     total_steps += r.steps;
+    // Held only by force chains in unstable balance (not a rigid backbone): kick, relax again.
+    for (int kick = 0; kick < options.max_kicks && r.outcome != RelaxOutcome::valid && total_steps + budget < options.max_steps; ++kick) {
+      const ContactNetwork net = contact_network(s, list);
+      if (net.rigid()) break;
+      kick_overlapping(s, list, 1.0, rng);
+      r = fire.relax(s, levels, list, forces, tol, budget, [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
+      total_steps += r.steps;
+    }
     if (r.outcome == RelaxOutcome::valid) {
       phi_valid = phi;
       best_x = s.x; best_y = s.y; best_z = s.z;

@@ -44,6 +44,7 @@ struct PackingOptions {
   long quench_steps = 1000;             // minimiser steps at the random start before growth control
   double refine_step = 2e-3;            // relative φ step of the refinement after the growth stage
   long refine_budget = 2000;            // minimiser steps of one refinement trial before it counts as jammed
+  int max_kicks = 8;                    // refinement: kicks of a trial held by unstable force chains before it counts as jammed
   double jam_ratio = 1e-2;              // a trial is jammed once |ΣF| < jam_ratio·|pair forces|
   double target_density = 0;            // > 0: return at the first valid state with φ ≥ this
   long max_steps = 5'000'000;           // minimiser steps in all before giving up (error)

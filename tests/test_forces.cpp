@@ -49,7 +49,7 @@ Brute brute_energy(const SphereState& s) {
     for (std::size_t j = i + 1; j < s.size(); ++j) {
       const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
       const double sigma = s.scale * (s.radius[i] + s.radius[j]);
-      const double width = 2.0 * s.scale * std::min(s.radius[i], s.radius[j]);  // overlap scale
+      const double width = sigma;  // DESIGN §9: δ = 1 − r/σ
       const double delta = (sigma - std::sqrt(dx * dx + dy * dy + dz * dz)) / width;
       if (delta <= 0) continue;
       b.energy += delta * delta;
@@ -201,8 +201,8 @@ TEST_CASE("forces: coincident centres and deep overlaps give finite forces (no N
   const ForceSums sums = w.forces.compute(w.s, w.list, 1);
   CHECK(std::isfinite(sums.energy));
   CHECK(std::isfinite(sums.pair_force2));
-  // r = 0 between the small sphere and a large one: δ = σ/w = (0.1 + 1e-4)/(2e-4)
-  CHECK(sums.max_overlap == doctest::Approx((0.1 + 1e-4) / 2e-4));
+  // r = 0 between coincident centres: δ = 1 − r/σ = 1, the deepest overlap there is
+  CHECK(sums.max_overlap == doctest::Approx(1.0));
   CHECK(all_finite(w.forces.fx()));
   CHECK(all_finite(w.forces.fy()));
   CHECK(all_finite(w.forces.fz()));
