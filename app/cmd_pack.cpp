@@ -33,7 +33,7 @@ struct PackArgs {
   std::string json, snapshot;
   bool quiet = false;
   double overlap = 1e-4;
-  std::optional<double> density_tolerance, target;
+  std::optional<double> density_tolerance, target, initial_density;
   std::string accuracy = "standard";
   std::string device = "cpu";
 };
@@ -65,6 +65,7 @@ void run_pack(const PackArgs& a) {
   opt.max_relative_overlap = a.overlap;
   if (a.density_tolerance) opt.density_tolerance = *a.density_tolerance;
   if (a.target) opt.target_density = *a.target;
+  if (a.initial_density) opt.initial_density = *a.initial_density;
   opt.device = parse_device(a.device);
   ProgressLine line(a.quiet);
   if (line.enabled()) opt.progress = [&](const kernels::PackingProgress& p) { line.show("pack: ", p); };
@@ -145,7 +146,9 @@ void run_pack(const PackArgs& a) {
                     {"quench_steps", opt.quench_steps},
                     {"compression_step", opt.compression_step},
                     {"compression_overlap", opt.compression_overlap},
-                    {"target_density", opt.target_density}};
+                    {"target_density", opt.target_density},
+                    {"initial_density", opt.initial_density},
+                    {"max_kicks", opt.max_kicks}};
     if (!a.snapshot.empty()) j["snapshot"] = a.snapshot;
     io::write_json_atomically(a.json, j);
   }
@@ -170,6 +173,8 @@ void add_pack_command(CLI::App& app) {
   cmd->add_option("--accuracy", args->accuracy, "protocol preset: fast | standard | fine (default standard)")
       ->check(CLI::IsMember({"fast", "standard", "fine"}));
   cmd->add_option("--target", args->target, "stop at the first valid state with this packing density")->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--initial-density", args->initial_density, "packing density of the random start that is quenched (default 0.70)")
+      ->check(CLI::Range(0.3, 1.5));
   cmd->add_option("--device", args->device, "where the kernels run: cpu | gpu | auto (default cpu)")
       ->check(CLI::IsMember({"cpu", "gpu", "auto"}));
   cmd->add_flag("--quiet", args->quiet, "print nothing but errors and warnings");

@@ -11,8 +11,12 @@ engine=$build/bench/bench_engine; resos=$build/app/resos; kernels=$build/bench/b
 stamp() { echo "# $(date -u +%FT%TZ) load $(cut -d' ' -f1-3 /proc/loadavg) $(nproc) cores" ; }
 timed() {  # timed FILE CMD...: one JSON line of the command plus wall/user/maxrss from /usr/bin/time
   local f=$1; shift
+  rm -f /tmp/resos-p.json
   /usr/bin/time -f '{"wall_s":%e,"user_s":%U,"max_rss_kb":%M}' -o /tmp/resos-time.$$ "$@" > /tmp/resos-out.$$ 2>/dev/null
-  printf '{"cmd":"%s","result":%s,"time":%s}\n' "$*" "$(tail -n 1 /tmp/resos-out.$$)" "$(cat /tmp/resos-time.$$)" >> "$f"
+  local result; result=$(tail -n 1 /tmp/resos-out.$$)
+  # resos pack --quiet prints nothing: its result is the JSON file it wrote (one line here).
+  [ -z "$result" ] && [ -f /tmp/resos-p.json ] && result=$(tr -d '\n' < /tmp/resos-p.json)
+  printf '{"cmd":"%s","result":%s,"time":%s}\n' "$*" "${result:-null}" "$(cat /tmp/resos-time.$$)" >> "$f"
 }
 for s in $sections; do
   f=$out/engine-$s.jsonl; stamp > "$f"

@@ -204,6 +204,8 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
   long check_step = 0, hold_step = 0;
   double check_phi = phi;
   bool finished = false;
+  bool check_network = false;  // growth stalled: judge the contact network between relax runs
+  int growth_kicks = 0;
   // First: relax the random start (huge overlaps) to the loose level.
   {
     const RelaxResult r = fire.relax(s, levels, list, forces, delta_star, options.quench_steps,
@@ -231,6 +233,14 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
     }
     if (phase == Phase::grow && at - check_step >= window) {
       if (!falling && phi < check_phi * (1.0 + 0.01 * rate * static_cast<double>(window))) {
+        check_phi = phi;
+        check_step = at;
+        // Stalled: jammed, or held by force chains in unstable balance. The relax returns so
+        // that the contact network is judged on the host (positions synced) between runs.
+        if (growth_kicks < options.max_kicks) {
+          check_network = true;
+          return false;
+        }
         phase = Phase::settle;
         stage = "settle";
       }
@@ -268,6 +278,16 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
                                      [&](const ForceSums& sums, long k) { report(sums, k, false); }, 0.0, control);
     total_steps += r.steps;
     if (r.outcome == RelaxOutcome::step_limit) throw std::runtime_error("packing engine: step limit reached before jamming");
+    if (check_network) {
+      check_network = false;
+      if (contact_network(s, list).rigid()) {
+        phase = Phase::settle;
+        stage = "settle";
+      } else {
+        kick_overlapping(s, list, 1.0, rng);
+        ++growth_kicks;
+      }
+    }
   }
   phi_valid = phi;
   best_x = s.x; best_y = s.y; best_z = s.z;
@@ -295,9 +315,12 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
     for (int kick = 0; kick < options.max_kicks && r.outcome != RelaxOutcome::valid && total_steps + budget < options.max_steps; ++kick) {
       const ContactNetwork net = contact_network(s, list);
       if (net.rigid()) break;
+      const double energy_before = r.sums.energy;
       kick_overlapping(s, list, 1.0, rng);
       r = fire.relax(s, levels, list, forces, tol, budget, [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
       total_steps += r.steps;
+      // Kicks that do not halve the energy left are not freeing a saddle: the trial is jammed.
+      if (r.sums.energy > 0.5 * energy_before) break;
     }
     if (r.outcome == RelaxOutcome::valid) {
       phi_valid = phi;

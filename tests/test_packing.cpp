@@ -422,13 +422,9 @@ TEST_CASE("packing: progress reports known stages and finite numbers") {
 
 // A few large spheres among many small ones: 12 spheres d = 6.4 among 2000 of d = 1 (60 % of the
 // volume large). A binary mixture at size ratio 6.4 must pack denser than equal spheres (0.64).
-// (Under the overlap energy (1 − r/σ)² the small-large contacts were so soft that the protocol
-// stopped at 0.57; the overlap measured on the smaller sphere reaches ~0.68.)
-// Known limit (docs/engine.md): the Release build (-march=native) reaches ~0.66–0.68 here, the
-// sanitizer build (no FMA, another trajectory) 0.627 — the protocol still takes slow collective
-// relaxation around large spheres for jamming. may_fail until the jamming test is fixed.
-TEST_CASE("packing: a bidisperse mixture (size ratio 6.4, 60 % large by volume) packs denser than equal spheres" *
-          doctest::may_fail()) {
+// (Without the refinement's kicks, force chains of large spheres in unstable balance stopped
+// the protocol at 0.57–0.66 depending on the build; with them ~0.70.)
+TEST_CASE("packing: a bidisperse mixture (size ratio 6.4, 60 % large by volume) packs denser than equal spheres") {
   std::vector<double> d(2000, 1.0);
   d.insert(d.begin() + 1000, 12, 6.4);
   PackingOptions opt;
