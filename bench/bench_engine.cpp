@@ -93,6 +93,7 @@ int main(int argc, char** argv) {
     else if (k == "--delta") opt.compression_overlap = std::stod(v);
     else if (k == "--rate") opt.compression_step = std::stod(v);
     else if (k == "--quench") opt.quench_steps = std::stol(v);
+    else if (k == "--kicks") opt.max_kicks = std::stoi(v);
     else if (k == "--device") opt.device = v == "gpu" ? resos::kernels::Device::gpu : v == "auto" ? resos::kernels::Device::automatic : resos::kernels::Device::cpu;
     else if (k == "--repeat") repeat = std::stoi(v);
     else { std::fprintf(stderr, "unknown option %s\n", k.c_str()); return 2; }

@@ -25,6 +25,9 @@ for s in $sections; do
       for seed in 1 2 3 4 5; do timed "$f" "$engine" --n 10000 --dist mono --seed $seed; done ;;
     polydisperse)  # log-normal radii δ = 0.2, 0.3 against monodisperse, same N and seeds
       for seed in 1 2 3; do for d in mono lognormal:0.2 lognormal:0.3; do
+        timed "$f" "$engine" --n 10000 --dist $d --seed $seed; done; done
+      # broad PSDs: log-uniform number density over 1, 2 and 3 decades (adding fines must not lower φ)
+      for seed in 1 2 3; do for d in numpow:10:1 numpow:100:1 numpow:1000:1; do
         timed "$f" "$engine" --n 10000 --dist $d --seed $seed; done; done ;;
     ratios)        # time per sphere per step at size ratio 1, 10, 100, 1000 (number ∝ 1/d), same N
       for r in 1 10 100 1000; do
@@ -36,7 +39,8 @@ for s in $sections; do
       timed "$f" "$resos" pack examples/monodisperse.toml --n 50000 --quiet --json /tmp/resos-p.json
       timed "$f" "$engine" --n 50000 --dist numpow:100:1 --seed 1 ;;
     large)         # time per sphere for N = 10^4, 10^5, 10^6 and peak memory
-      for n in 10000 100000 1000000; do timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 0; done ;;
+      for n in 10000 100000 1000000; do timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 0; done
+      timed "$f" "$resos" pack examples/monodisperse.toml --n 1000000 --quiet --json /tmp/resos-p.json ;;
     kernel)        # pair evaluations per second per core
       for t in 1 2; do timed "$f" "$kernels" --n 100000 --threads $t --repeat 100; done ;;
     settings)      # time against error: accuracy settings at N = 10^4 and 5·10^4

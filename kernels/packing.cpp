@@ -317,7 +317,9 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
       if (net.rigid()) break;
       const double energy_before = r.sums.energy;
       kick_overlapping(s, list, 1.0, rng);
-      r = fire.relax(s, levels, list, forces, tol, budget, [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
+      // A freed saddle relaxes within a few hundred steps; a quarter of the trial's budget.
+      r = fire.relax(s, levels, list, forces, tol, std::max<long>(budget / 4, 200),
+                     [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
       total_steps += r.steps;
       // Kicks that do not halve the energy left are not freeing a saddle: the trial is jammed.
       if (r.sums.energy > 0.5 * energy_before) break;

@@ -29,6 +29,20 @@ SphereState cubic_lattice(int k, double r) {
   return s;
 }
 
+// Four spheres in a row along x, spacing 0.25 = L/4, each pressed against its two neighbours
+// through the periodic boundary: in force balance, but with 2 contacts each.
+SphereState periodic_column() {
+  SphereState s;
+  s.resize(4);
+  for (std::size_t i = 0; i < 4; ++i) {
+    s.x[i] = 0.125 + 0.25 * static_cast<double>(i); s.y[i] = 0.5; s.z[i] = 0.5;
+    s.radius[i] = 0.126;
+    s.id[i] = static_cast<std::int32_t>(i);
+  }
+  s.scale = 1.0;
+  return s;
+}
+
 struct Listed {
   SphereState s;
   std::vector<GridLevel> levels;
@@ -51,16 +65,7 @@ TEST_CASE("contact network: a compressed cubic lattice is a rigid backbone with 
 }
 
 TEST_CASE("contact network: a column across the periodic box is peeled away (not rigid)") {
-  // Four spheres in a row along x, spacing 0.25 = L/4, each pressed against its two
-  // neighbours through the periodic boundary: in force balance, but with 2 contacts each.
-  SphereState s;
-  s.resize(4);
-  for (std::size_t i = 0; i < 4; ++i) {
-    s.x[i] = 0.125 + 0.25 * static_cast<double>(i); s.y[i] = 0.5; s.z[i] = 0.5;
-    s.radius[i] = 0.126;
-    s.id[i] = static_cast<std::int32_t>(i);
-  }
-  Listed w(std::move(s));
+  Listed w(periodic_column());
   const ContactNetwork net = contact_network(w.s, w.list);
   CHECK(net.contacts == 4);
   CHECK(net.backbone_spheres == 0);
@@ -100,14 +105,7 @@ TEST_CASE("contact network: the kick moves overlapping spheres with at most 3 co
   CHECK(lattice.s.y == before.y);
   CHECK(lattice.s.z == before.z);
 
-  SphereState c;
-  c.resize(4);
-  for (std::size_t i = 0; i < 4; ++i) {
-    c.x[i] = 0.125 + 0.25 * static_cast<double>(i); c.y[i] = 0.5; c.z[i] = 0.5;
-    c.radius[i] = 0.126;
-    c.id[i] = static_cast<std::int32_t>(i);
-  }
-  Listed column(c);
+  Listed column(periodic_column());
   const SphereState start = column.s;
   kick_overlapping(column.s, column.list, 1.0, rng);
   for (std::size_t i = 0; i < 4; ++i) {
