@@ -27,9 +27,11 @@ for s in $sections; do
       /usr/bin/time -f "wall %e s, user %U s, max rss %M kB" -a -o "$log" "$resos" pack examples/fuller3.toml --n 1000000 --quiet --json "$out/resos-fuller3-direct-1e6.json" >> "$log" 2>&1 ;;
     convergence)   # time against error: N and m on Fuller3
       for n in 10000 50000 200000; do run "fuller3-n$n" estimate examples/fuller3.toml --n $n --fractions 6 --active-share 0.51 --repeat 3 --seed 1; done ;;
-    window)        # the boundary window's effect: d_max/L limit on Fuller3 and the wide mixture
-      for lim in 0.2 0.3 0.4 0.45; do
-        run "fuller3-window$lim" estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l $lim --repeat 2 --seed 1
+    window)        # the boundary window's effect: d_max/L limit on Fuller3 (N = 50 000) and the wide mixture (N = 20 000)
+      for lim in 0.2 0.25 0.3 0.4; do
+        run "fuller3-window$lim" estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l $lim --repeat ${REPEAT:-1} --seed 1
+      done
+      for lim in 0.25 0.4; do
         run "wide-window$lim" estimate examples/concrete_wide.toml --n 20000 --active-share 0.5 --dmax-over-l $lim --seed 1
       done ;;
   esac

@@ -112,6 +112,9 @@ TEST_CASE("pack_cli: the JSON holds the contract keys, φ = sphere volume / L³,
   CHECK(j.at("d_max").get<double>() == 1.0);
   CHECK(j.at("dmax_over_l").get<double>() == doctest::Approx(1.0 / L).epsilon(1e-12));
   CHECK(dir.entries() == std::set<std::string>{"out.json"});
+  // The protocol's settings are recorded with the result.
+  CHECK(j.at("options").at("initial_density").get<double>() == 0.70);
+  CHECK(j.at("options").at("max_kicks").get<int>() == 8);
 
   // The same seed and thread count: the same packing to the last digit; another seed differs.
   const Run again = run(pack_command(example("monodisperse.toml"), args), dir.path);
@@ -245,7 +248,7 @@ TEST_CASE("pack_cli: a missing file or a bad option value is a one-line error") 
     CHECK(lines(r.err) == 1);
     CHECK(r.err.find("resos: error:") == 0);
   }
-  for (const std::string bad : {" --n 1", " --overlap 0", " --accuracy sloppy"}) {
+  for (const std::string bad : {" --n 1", " --overlap 0", " --accuracy sloppy", " --initial-density 0.1"}) {
     CAPTURE(bad);
     const Run r = run(pack_command(example("monodisperse.toml"), outputs + bad), dir.path);
     CHECK(r.status != 0);
