@@ -9,52 +9,49 @@ namespace resos::kernels {
 
 namespace {
 
-// Visits the list's overlapping pairs (i, j) at the current scale.
+// Visits the list's overlapping pairs (i, j) at the current scale (sphere i owns entries
+// [begin(i), end(i)) of the half list).
 template <class F>
 void for_each_contact(const SphereState& s, const NeighbourList& list, F&& f) {
-  const std::int32_t* own = list.owners();
   const std::int32_t* nb = list.neighbours();
-  for (std::size_t k = 0; k < list.pairs(); ++k) {
-    const auto i = static_cast<std::size_t>(own[k]), j = static_cast<std::size_t>(nb[k]);
-    const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
-    const double sigma = s.scale * (s.radius[i] + s.radius[j]);
-    if (dx * dx + dy * dy + dz * dz < sigma * sigma) f(i, j);
-  }
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t k = list.begin(i); k < list.end(i); ++k) {
+      const auto j = static_cast<std::size_t>(nb[k]);
+      const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
+      const double sigma = s.scale * (s.radius[i] + s.radius[j]);
+      if (dx * dx + dy * dy + dz * dz < sigma * sigma) f(i, j);
+    }
 }
 
 }  // namespace
 
 ContactNetwork contact_network(const SphereState& s, const NeighbourList& list) {
+  // Peeling in sweeps over the list (5 bytes per sphere; an adjacency index would take ~40,
+  // more than the engine's own per-sphere budget allows at 10^6 spheres): each sweep counts the
+  // contacts among the spheres still in, and removes those with fewer than 4, until none go.
   const std::size_t n = s.size();
-  std::vector<std::int32_t> z(n, 0);
-  std::vector<std::size_t> offset(n + 1, 0);
+  std::vector<std::int32_t> z(n);
+  std::vector<char> in(n, 1);
   ContactNetwork net;
-  for_each_contact(s, list, [&](std::size_t i, std::size_t j) { ++z[i]; ++z[j]; ++net.contacts; });
-  // Adjacency (CSR) for the peeling of rattlers.
-  for (std::size_t i = 0; i < n; ++i) offset[i + 1] = offset[i] + static_cast<std::size_t>(z[i]);
-  std::vector<std::int32_t> adj(offset[n]);
-  std::vector<std::size_t> fill(offset.begin(), offset.end() - 1);
-  for_each_contact(s, list, [&](std::size_t i, std::size_t j) {
-    adj[fill[i]++] = static_cast<std::int32_t>(j);
-    adj[fill[j]++] = static_cast<std::int32_t>(i);
-  });
-  std::vector<char> removed(n, 0);
-  std::vector<std::size_t> stack;
-  for (std::size_t i = 0; i < n; ++i)
-    if (z[i] < 4) { removed[i] = 1; stack.push_back(i); }
-  while (!stack.empty()) {
-    const std::size_t i = stack.back();
-    stack.pop_back();
-    for (std::size_t e = offset[i]; e < offset[i + 1]; ++e) {
-      const auto j = static_cast<std::size_t>(adj[e]);
-      if (!removed[j] && --z[j] < 4) { removed[j] = 1; stack.push_back(j); }
+  for (bool first = true;; first = false) {
+    std::fill(z.begin(), z.end(), 0);
+    std::size_t contacts = 0;
+    for_each_contact(s, list, [&](std::size_t i, std::size_t j) {
+      if (in[i] && in[j]) { ++z[i]; ++z[j]; ++contacts; }
+    });
+    if (first) net.contacts = contacts;
+    bool removed = false;
+    std::size_t spheres = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!in[i]) continue;
+      if (z[i] < 4) { in[i] = 0; removed = true; } else ++spheres;
+    }
+    if (!removed) {
+      net.backbone_spheres = spheres;
+      net.backbone_contacts = contacts;
+      return net;
     }
   }
-  std::size_t ends = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (!removed[i]) { ++net.backbone_spheres; ends += static_cast<std::size_t>(z[i]); }
-  net.backbone_contacts = ends / 2;
-  return net;
 }
 
 void kick_overlapping(SphereState& s, const NeighbourList& list, double amplitude, SplitMix& rng) {

@@ -59,12 +59,17 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
     // monodisperse packing) vectorise this way; per-sphere inner loops would not.
     constexpr std::size_t block = 512;
     alignas(64) double px[block], py[block], pz[block], pk[block];
-    const std::int32_t* own = list.owners();
+    alignas(64) std::int32_t bi[block];  // owners of the block's pairs, walked from the offsets
+    const std::size_t* offset = list.offsets().data();
+    std::size_t owner = split[static_cast<std::size_t>(t)];
     const std::size_t k_begin = list.begin(split[static_cast<std::size_t>(t)]);
     const std::size_t k_end = list.begin(split[static_cast<std::size_t>(t) + 1]);
     for (std::size_t kb = k_begin; kb < k_end; kb += block) {
       const std::size_t m = std::min(block, k_end - kb);
-      const std::int32_t* bi = own + kb;
+      for (std::size_t k = 0; k < m; ++k) {
+        while (offset[owner + 1] <= kb + k) ++owner;
+        bi[k] = static_cast<std::int32_t>(owner);
+      }
       const std::int32_t* bj = nb + kb;
 #pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(px, py, pz, pk : 64)
       for (std::size_t k = 0; k < m; ++k) {

@@ -35,7 +35,12 @@ void DeviceForceField::release_list() {
 void DeviceForceField::upload_list(const NeighbourList& list) {
   release_list();
   const std::size_t n = n_, np = list.pairs();
-  const std::int32_t* own = list.owners();
+  // The host list stores no owners; the device kernels want them per pair.
+  owner_store_.resize(np);
+  for (std::size_t i = 0; i < n; ++i)
+    std::fill(owner_store_.begin() + static_cast<std::ptrdiff_t>(list.begin(i)), owner_store_.begin() + static_cast<std::ptrdiff_t>(list.end(i)),
+              static_cast<std::int32_t>(i));
+  const std::int32_t* own = owner_store_.data();
   const std::int32_t* nb = list.neighbours();
   // Full index by counting, scan, fill; filling in increasing k keeps each sphere's pairs in
   // the half list's order.

@@ -66,8 +66,9 @@ class DeviceForceField {
   // The list as mapped: the half list's arrays (owned by NeighbourList) and the full index.
   bool listed_ = false;
   std::size_t pairs_ = 0;
-  const std::int32_t* owner_ = nullptr;
+  const std::int32_t* owner_ = nullptr;   // owner_store_ (the device's copy of the pairs' owners)
   const std::int32_t* neighbour_ = nullptr;
+  std::vector<std::int32_t> owner_store_;
   const double *xr_ = nullptr, *yr_ = nullptr, *zr_ = nullptr;
   std::vector<std::int64_t> start_, pair_of_;
 };

@@ -114,8 +114,8 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   // Per-thread scratch lists keep their capacity from build to build.
   std::vector<std::vector<std::int32_t>>& local = local_;
   local.resize(static_cast<std::size_t>(threads));
-  std::vector<std::size_t>& count = count_;
-  count.resize(n);
+  // Counts go straight into offset_[i + 1], summed to offsets below (no scratch array).
+  offset_.assign(n + 1, 0);
   const double* skin = skin_.data();
 #pragma omp parallel num_threads(threads)
   {
@@ -158,22 +158,17 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
               }
             }
       }
-      count[i] = out.size() - before;
+      offset_[i + 1] = out.size() - before;
     }
   }
-  offset_.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] = offset_[i] + count[i];
+  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
   neighbour_.resize(offset_[n]);
-  owner_.resize(offset_[n]);
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num();
     const IndexRange range = static_range(n, t, threads);
     const auto& in = local[static_cast<std::size_t>(t)];
     std::copy(in.begin(), in.end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[range.begin]));
-    for (std::size_t i = range.begin; i < range.end; ++i)
-      std::fill(owner_.begin() + static_cast<std::ptrdiff_t>(offset_[i]), owner_.begin() + static_cast<std::ptrdiff_t>(offset_[i + 1]),
-                static_cast<std::int32_t>(i));
   }
   split_ = weighted_splits(offset_, threads);
 

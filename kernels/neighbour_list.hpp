@@ -59,8 +59,8 @@ class NeighbourList {
   std::size_t begin(std::size_t i) const { return offset_[i]; }
   std::size_t end(std::size_t i) const { return offset_[i + 1]; }
   const std::int32_t* neighbours() const { return neighbour_.data(); }
-  // owner[k]: the sphere i whose list holds entry k (pair k is (owner[k], neighbours()[k])).
-  const std::int32_t* owners() const { return owner_.data(); }
+  // Sphere i owns entries [begin(i), end(i)): pair k is (i, neighbours()[k]). No owner array
+  // is stored (4 bytes per pair, ~23 per sphere); kernels recover owners from the offsets.
   std::size_t pairs() const { return neighbour_.size(); }
   // Thread t works on spheres [split[t], split[t+1]) in pair loops: equal pair counts per thread.
   const std::vector<std::size_t>& split() const { return split_; }
@@ -71,12 +71,11 @@ class NeighbourList {
  private:
   double kappa_;
   std::vector<std::size_t> offset_;
-  std::vector<std::int32_t> neighbour_, owner_;
+  std::vector<std::int32_t> neighbour_;
   std::vector<std::size_t> split_;
   std::vector<double> x_ref_, y_ref_, z_ref_;
   double scale_ref_ = 0;
   std::vector<int> level_of_;                       // scratch of build()
-  std::vector<std::size_t> count_;
   std::vector<std::vector<std::int32_t>> local_;
   std::vector<double> skin_;            // skin of level pair (p, q), p ≤ q, caller's radius units
   long steps_ = 0;                      // steps since the last build

@@ -93,12 +93,11 @@ std::set<Pair> list_pairs(const NeighbourList& list, std::size_t n) {
   REQUIRE(list.offsets().size() == n + 1);
   CHECK(list.offsets().front() == 0);
   CHECK(list.offsets().back() == list.pairs());
-  long duplicates = 0, self = 0, bad_owner = 0;
+  long duplicates = 0, self = 0;
   for (std::size_t i = 0; i < n; ++i) {
     CHECK(list.end(i) >= list.begin(i));
     CHECK(list.count(i) == list.end(i) - list.begin(i));
     for (std::size_t k = list.begin(i); k < list.end(i); ++k) {
-      if (list.owners()[k] != static_cast<std::int32_t>(i)) ++bad_owner;
       const std::int32_t j = list.neighbours()[k];
       if (j == static_cast<std::int32_t>(i)) ++self;
       const Pair p{std::min<std::int32_t>(static_cast<std::int32_t>(i), j), std::max<std::int32_t>(static_cast<std::int32_t>(i), j)};
@@ -107,7 +106,6 @@ std::set<Pair> list_pairs(const NeighbourList& list, std::size_t n) {
   }
   CHECK(duplicates == 0);
   CHECK(self == 0);
-  CHECK(bad_owner == 0);
   return out;
 }
 
