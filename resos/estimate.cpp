@@ -271,6 +271,10 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
     rep.repetition = r;
     double c = 0.0;     // C_{1..i−1}
     double vsum = 0.0;  // V_1 + … + V_{i−1}
+    // The skip bound b in use: lowered to the smallest local density packed so far in this
+    // repetition, so that skipping stays exact for mixtures whose fractions pack far looser
+    // than b (fines among a coarse window: local densities of 0.02–0.04 in the wide mixture).
+    double bound = options.skip_bound;
     for (int pos = 0; pos < count; ++pos) {
       const FractionSetup& f = *fractions[static_cast<std::size_t>(pos)];
       FractionOutcome o;
@@ -293,7 +297,7 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
 
       EstimateEvent started = event(EstimateEventKind::fraction_started, r, pos + 1, count, &f);
       RecursionStep step;
-      if (options.skip && !first && should_skip(o.threshold, o.volume, options.skip_bound)) {
+      if (options.skip && !first && should_skip(o.threshold, o.volume, bound)) {
         o.status = FractionStatus::skipped;
         o.container_volume = o.container_plus = o.local_density = o.packing_density = o.box_length = o.dmax_over_l = nan;
         o.max_relative_overlap = nan;
@@ -343,6 +347,7 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
         o.dmax_over_l = o.sample_d_max / o.box_length;
         // Aborted at a valid state with C_i⁺ ≤ A_i: C_{1..i} = A_i exactly (§7).
         step = o.status == FractionStatus::aborted ? floating_step(c, o.volume) : recursion_step(c, o.volume, terms.container);
+        if (o.status == FractionStatus::packed && o.local_density > 0.0) bound = std::min(bound, o.local_density);
       }
       o.branch = step.branch;
       o.container = step.container;
@@ -415,7 +420,8 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
     if (below > 0)
       result.notes.push_back(std::to_string(below) + " packed fraction(s) have local density below the skip bound b = " +
                              std::to_string(options.skip_bound) + " (lowest " + std::to_string(lowest) +
-                             "): skipping may not be exact; rerun with --no-skip or a lower --skip-bound to check");
+                             "): b was lowered to the lowest local density packed so far for the later skip decisions;"
+                             " skipping is exact only if no skipped fraction packs looser still — check with --no-skip");
   }
   result.seconds = seconds_since(start);
   return result;

@@ -30,12 +30,12 @@ inline constexpr double default_active_share = 0.5;
 // overestimates d_max/L (by (φ_guess/φ)^{1/3}: +5 % at φ = 0.64).
 inline constexpr double default_density_guess = 0.74;
 // Largest expected d_max/L of a sample (DESIGN §5; the minimum image needs d_max < L/2).
-// DESIGN suggests 0.4; 0.25 is the engine's finite-size threshold: above ~0.3 the few largest
-// boundary spheres jam as a rigid frame with their periodic images and leave the active spheres
-// loose (Fuller3, N = 20 000: fraction 1 with the 6 mm spheres at d_max/L = 0.37 gives local
-// density 0.31 and Φ = 0.686; without them, limit 0.25, Φ = 0.796 against 0.790 measured;
-// bench/README.md has the table).
-inline constexpr double default_dmax_over_l_limit = 0.25;
+// DESIGN suggests 0.4; at about 0.25 and above the few largest boundary spheres jam as a rigid
+// frame with their own periodic images and leave the active spheres loose (Fuller3,
+// N = 50 000: fraction 1 with the 6 mm spheres at expected d_max/L = 0.25 has local density
+// 0.29 and Φ = 0.660; without them, d_max/L = 0.15, 0.43 and Φ = 0.785 against 0.790
+// measured; bench/README.md has the table). 0.2 keeps a margin below that.
+inline constexpr double default_dmax_over_l_limit = 0.2;
 
 struct SetupOptions {
   std::size_t n = 50000;                      // N, spheres per packing

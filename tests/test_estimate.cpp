@@ -44,6 +44,8 @@ struct FakeEngine {
   const Setup* setup = nullptr;
   int calls = 0;
   int fail_after = -1;  // throw on call number fail_after + 1
+  double local_base = 0.5, local_slope = 0.2;  // φ(z) = base + slope·(mean d / max d)
+  double first_local = 0;                       // > 0: the first fraction's φ instead
   kernels::Packing operator()(std::span<const double> d, const kernels::PackingOptions& o) {
     if (fail_after >= 0 && calls >= fail_after) throw std::runtime_error("fake engine: interrupted");
     ++calls;
@@ -53,7 +55,9 @@ struct FakeEngine {
     REQUIRE(f != nullptr);
     double va = 0, vb = 0, sum = 0, dmax = 0;
     for (double x : d) (x <= f->upper ? va : vb) += std::numbers::pi / 6 * x * x * x, sum += x, dmax = std::max(dmax, x);
-    const double local = 0.5 + 0.2 * (sum / static_cast<double>(d.size())) / dmax;
+    const double local = first_local > 0 && f == setup->nonempty().front()
+                             ? first_local
+                             : local_base + local_slope * (sum / static_cast<double>(d.size())) / dmax;
     double phi = (va + vb) / (vb + va / local);
     kernels::Packing p;
     if (o.target_density > 0 && o.target_density <= phi) {
@@ -166,6 +170,37 @@ TEST_CASE("estimate: skip and abort give the same estimate as packing everything
   CHECK(full.standard_error > 0);
   CHECK(full.mean > 0.4);
   CHECK(full.mean < 1.0);
+}
+
+TEST_CASE("estimate: fractions far looser than the skip bound lower it, and skipping stays exact") {
+  // Fines among a coarse window pack at local densities of a few percent (the wide mixture's
+  // first fraction: 0.02–0.04, all its fractions below 0.45); the skip rule assumes φ_i ≥ b.
+  // Here the first fraction packs at 0.03 and the others at 0.1, all below b = 0.4: the
+  // estimate with skip and abort must still equal packing everything, and say b was lowered.
+  // (On this fake PSD the coarse fractions float either way; the wide mixture is where a fixed
+  // b = 0.4 went wrong: 0.980 against 0.910 without skipping, bench/README.md.)
+  const auto psd = power_law();
+  const Setup setup = power_law_setup(400);
+  EstimateOptions o;
+  o.repetitions = 2;
+  o.seed = 5;
+  FakeEngine full_engine = engine_for(setup);
+  full_engine.first_local = 0.03;
+  full_engine.local_base = 0.1;
+  full_engine.local_slope = 0.0;
+  o.skip = false;
+  const EstimateResult full = estimate(psd, setup, o, hooks_of(full_engine));
+  FakeEngine fast_engine = engine_for(setup);
+  fast_engine.first_local = 0.03;
+  fast_engine.local_base = 0.1;
+  fast_engine.local_slope = 0.0;
+  o.skip = true;
+  const EstimateResult fast = estimate(psd, setup, o, hooks_of(fast_engine));
+  CHECK(fast.mean == doctest::Approx(full.mean).epsilon(1e-12));
+  for (std::size_t r = 0; r < 2; ++r)
+    CHECK(fast.repetitions[r].estimate == doctest::Approx(full.repetitions[r].estimate).epsilon(1e-12));
+  REQUIRE_FALSE(fast.notes.empty());
+  CHECK(fast.notes.front().find("lowered") != std::string::npos);
 }
 
 TEST_CASE("estimate: statistics over repetitions and reproducibility") {
