@@ -123,7 +123,7 @@ void add_setup_options(CLI::App* cmd, SetupArgs& a) {
   cmd->add_option("--boundaries", a.boundaries, "user fraction boundaries t_1,…,t_{m−1} (diameters in the mixture's unit)");
   cmd->add_flag("--fraction-per-class", a.fraction_per_class, "one fraction per class of the PSD");
   cmd->add_flag("--equal-weight", a.equal_weight, "equal-weight fractions t_i = F⁻¹(i/m) (needs --fractions)");
-  cmd->add_option("--dmax-over-l", a.dmax_over_l, "limit of the expected d_max/L that sets each boundary window (default 0.2)");
+  cmd->add_option("--dmax-over-l", a.dmax_over_l, "limit of the expected d_max/L that sets each boundary window (default 0.25)");
   cmd->add_option("--boundary-ratio", a.boundary_ratio, "boundary window ρ for every fraction, ≥ 1, or inf for (t_{i−1}, T] (overrides the limit)");
   cmd->add_option("--density-guess", a.density_guess, "packing density assumed to estimate L before packing (default 0.74)");
   cmd->add_flag("--no-boundary", a.no_boundary, "pack the active spheres only (naive hierarchical estimate)");

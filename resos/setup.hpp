@@ -30,12 +30,14 @@ inline constexpr double default_active_share = 0.5;
 // overestimates d_max/L (by (φ_guess/φ)^{1/3}: +5 % at φ = 0.64).
 inline constexpr double default_density_guess = 0.74;
 // Largest expected d_max/L of a sample (DESIGN §5; the minimum image needs d_max < L/2).
-// DESIGN suggests 0.4; at about 0.25 and above the few largest boundary spheres jam as a rigid
-// frame with their own periodic images and leave the active spheres loose (Fuller3,
-// N = 50 000: fraction 1 with the 6 mm spheres at expected d_max/L = 0.25 has local density
-// 0.29 and Φ = 0.660; without them, d_max/L = 0.15, 0.43 and Φ = 0.785 against 0.790
-// measured; bench/README.md has the table). 0.2 keeps a margin below that.
-inline constexpr double default_dmax_over_l_limit = 0.2;
+// DESIGN suggests 0.4; from about 0.25 on the few largest boundary spheres jam as a rigid frame
+// with their own periodic images and leave the active spheres loose (Fuller3, N = 50 000:
+// fraction 1 with the 6 mm spheres at expected d_max/L = 0.252 has local density 0.29 and
+// Φ = 0.660; without them 0.43 and Φ = 0.785 against 0.790 measured). 0.25 is the engine's own
+// finite-size warning threshold and the best of 0.2/0.25/0.3/0.4 on every case measured
+// (bench/README.md): 0.2 also drops the 2.963 mm class of Fuller3 at N = 20 000 (+5 points).
+// The margin is thin (0.252 against 0.25): the window table is the thing to check.
+inline constexpr double default_dmax_over_l_limit = 0.25;
 
 struct SetupOptions {
   std::size_t n = 50000;                      // N, spheres per packing
