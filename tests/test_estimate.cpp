@@ -179,23 +179,20 @@ TEST_CASE("estimate: fractions far looser than the skip bound lower it, and skip
   // estimate with skip and abort must still equal packing everything, and say b was lowered.
   // (On this fake PSD the coarse fractions float either way; the wide mixture is where a fixed
   // b = 0.4 went wrong: 0.980 against 0.910 without skipping, bench/README.md.)
-  const auto psd = power_law();
   const Setup setup = power_law_setup(400);
-  EstimateOptions o;
-  o.repetitions = 2;
-  o.seed = 5;
-  FakeEngine full_engine = engine_for(setup);
-  full_engine.first_local = 0.03;
-  full_engine.local_base = 0.1;
-  full_engine.local_slope = 0.0;
-  o.skip = false;
-  const EstimateResult full = estimate(psd, setup, o, hooks_of(full_engine));
-  FakeEngine fast_engine = engine_for(setup);
-  fast_engine.first_local = 0.03;
-  fast_engine.local_base = 0.1;
-  fast_engine.local_slope = 0.0;
-  o.skip = true;
-  const EstimateResult fast = estimate(psd, setup, o, hooks_of(fast_engine));
+  auto run = [&](bool skip) {
+    FakeEngine e = engine_for(setup);
+    e.first_local = 0.03;
+    e.local_base = 0.1;
+    e.local_slope = 0.0;
+    EstimateOptions o;
+    o.repetitions = 2;
+    o.seed = 5;
+    o.skip = skip;
+    return estimate(power_law(), setup, o, hooks_of(e));
+  };
+  const EstimateResult full = run(false);
+  const EstimateResult fast = run(true);
   CHECK(fast.mean == doctest::Approx(full.mean).epsilon(1e-12));
   for (std::size_t r = 0; r < 2; ++r)
     CHECK(fast.repetitions[r].estimate == doctest::Approx(full.repetitions[r].estimate).epsilon(1e-12));
