@@ -423,7 +423,7 @@ TEST_CASE("packing: progress reports known stages and finite numbers") {
 // A few large spheres among many small ones: 12 spheres d = 6.4 among 2000 of d = 1 (60 % of the
 // volume large). A binary mixture at size ratio 6.4 must pack denser than equal spheres (0.64).
 // (Without the refinement's kicks, force chains of large spheres in unstable balance stopped
-// the protocol at 0.57–0.66 depending on the build; with them ~0.70.)
+// the protocol at 0.57–0.66 depending on the build; with them 0.677.)
 TEST_CASE("packing: a bidisperse mixture (size ratio 6.4, 60 % large by volume) packs denser than equal spheres") {
   std::vector<double> d(2000, 1.0);
   d.insert(d.begin() + 1000, 12, 6.4);
@@ -433,7 +433,7 @@ TEST_CASE("packing: a bidisperse mixture (size ratio 6.4, 60 % large by volume) 
   apply_accuracy(opt, Accuracy::standard);
   const Packing p = pack(d, opt);
   check_valid(p, d);
-  // Equal spheres jam at 0.634–0.65 (DESIGN §12); this sample has a valid state at 0.693.
+  // Equal spheres jam at 0.634–0.65 (DESIGN §12); this sample reaches 0.677 (native build).
   CHECK(p.packing_density > 0.66);
   CHECK(p.upper_bound > 0.66);
 }
