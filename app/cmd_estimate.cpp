@@ -419,7 +419,7 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--snapshots", args->snapshots, "write one H5MD snapshot (+ XDMF) per fraction packing into DIR");
   cmd->add_option("--resume", args->resume, "keep each finished packing in DIR and reuse what is there");
   cmd->add_flag("--no-skip", args->no_skip, "pack every fraction fully (no skip, no abort)");
-  cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping (default 0.4)");
+  cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping (default 0.4; lowered to the smallest local density packed so far)");
   cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing (default 1e-4)");
   cmd->add_option("--device", args->device, "cpu, gpu or auto (default cpu)");
   cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate");
