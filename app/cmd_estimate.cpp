@@ -154,6 +154,35 @@ std::string g(double x, int precision = 4) {
   return b;
 }
 
+// With none of m, K/N, β (nor boundaries) given, the defaults may choose one packing
+// (N·p(τ) ≥ β, DESIGN §3) whose sample cannot fit a valid periodic box (Fuller3 at N = 20 000:
+// d_max/L = 0.56). Then the first m = 2 … 12 at the default K/N (β follows) whose samples all
+// stay below the d_max/L limit is taken, and the setup says so.
+Setup setup_for(const NumberDistribution& psd, const SetupArgs& a) {
+  const SetupOptions o = setup_options(a);
+  Setup s = make_setup(psd, o);
+  const bool defaults = !o.fractions && !o.active_share && !o.beta && o.boundaries.empty() && !o.fraction_per_class && !o.equal_weight;
+  auto over = [](const Setup& x) {
+    for (const FractionSetup* f : x.nonempty())
+      if (f->over_limit) return true;
+    return false;
+  };
+  if (!defaults || !over(s)) return s;
+  for (int m = 2; m <= 12; ++m) {
+    SetupOptions t = o;
+    t.fractions = m;
+    t.active_share = default_active_share;
+    Setup c = make_setup(psd, t);
+    if (over(c)) continue;
+    c.notes.push_back("the default setup (m = " + std::to_string(s.fractions) +
+                      ") has a sample over the d_max/L limit; took m = " + std::to_string(m) +
+                      " at K/N = " + g(default_active_share) + " instead (give --fractions, --active-share or --beta to choose)");
+    return c;
+  }
+  return s;
+}
+
+
 void print_setup(const Mixture& mixture, const std::string& path, const Setup& s) {
   std::printf("%s (%s), diameters in %s\n", mixture.name.c_str(), path.c_str(), mixture.unit.c_str());
   std::printf("setup (%s): N = %zu, largest diameter T = %s with p(τ) = %s\n", s.mode.c_str(), s.n, g(s.largest, 6).c_str(),
@@ -193,7 +222,7 @@ void run_setup(const SetupArgs& a) {
   check_output_folder(a.json, "--json");
   const Mixture mixture = io::read_mixture_file(path);
   const NumberDistribution psd = number_distribution(mixture);
-  const Setup setup = make_setup(psd, setup_options(a));
+  const Setup setup = setup_for(psd, a);
   print_setup(mixture, path, setup);
   if (!a.json.empty()) {
     json j = {{"command", "setup"}, {"mixture", {{"name", mixture.name}, {"source", path}, {"unit", mixture.unit}}}, {"setup", to_json(setup)}};
@@ -247,7 +276,7 @@ void run_estimate(const EstimateArgs& a) {
   const int threads = set_thread_count(a.threads);
   const Mixture mixture = io::read_mixture_file(path);
   const NumberDistribution psd = number_distribution(mixture);
-  const Setup setup = make_setup(psd, setup_options(a));
+  const Setup setup = setup_for(psd, a);
   if (a.compare == "file") {  // fail before packing if the models cannot run
     models::ModelOptions mo;
     mo.compaction_index = std::numeric_limits<double>::infinity();

@@ -363,6 +363,26 @@ json read_json(const fs::path& p) {
 
 }  // namespace
 
+TEST_CASE("cli: with no m, K/N or β given, a single sample that cannot fit the box becomes more fractions") {
+  // Fuller3 at N = 20 000: N·p(τ) = 1.8 ≥ β = 1 picks m = 1 (DESIGN §3), a sample with the
+  // 10 mm beads at d_max/L = 0.56. The default setup then takes more fractions at K/N = 0.5.
+  const fs::path dir = fresh_dir("cli_single");
+  fs::create_directories(dir);
+  const std::string bin = RESOS_BINARY;
+  const std::string mix = std::string(RESOS_SOURCE_DIR) + "/examples/fuller3.toml";
+  std::string out;
+  REQUIRE(run(bin + " setup " + mix + " --n 20000 --json " + (dir / "setup.json").string(), out) == 0);
+  CHECK(out.find("took m = 2") != std::string::npos);
+  const json s = read_json(dir / "setup.json").at("setup");
+  CHECK(s.at("fractions_effective").get<int>() >= 2);
+  for (const auto& f : s.at("fraction"))
+    if (!f.at("empty").get<bool>()) CHECK(f.at("expected_dmax_over_l").get<double>() <= 0.25 + 1e-12);
+  // Given explicitly, m = 1 stays m = 1 (and says the sample is over the limit).
+  REQUIRE(run(bin + " setup " + mix + " --n 20000 --fractions 1", out) == 0);
+  CHECK(out.find("above the limit") != std::string::npos);
+  fs::remove_all(dir);
+}
+
 TEST_CASE("cli: resos setup prints and writes the fractions, bad options fail with one line") {
   const fs::path dir = fresh_dir("cli_setup");
   fs::create_directories(dir);
