@@ -19,6 +19,8 @@
 
 #include "resos/estimate.hpp"
 
+#include <unistd.h>
+
 namespace fs = std::filesystem;
 using namespace resos;
 using nlohmann::json;
@@ -349,10 +351,13 @@ namespace {
 
 // Runs a shell command, returns its exit status; stdout and stderr go to `output`.
 int run(const std::string& command, std::string& output) {
-  const fs::path log = fs::temp_directory_path() / "resos_test_estimate_cli.log";
+  // One log per process: ctest runs the test cases in parallel processes.
+  const fs::path log = fs::temp_directory_path() / ("resos_test_estimate_cli." + std::to_string(::getpid()) + ".log");
   const int status = std::system((command + " > " + log.string() + " 2>&1").c_str());
   std::ifstream in(log);
   output.assign(std::istreambuf_iterator<char>(in), {});
+  in.close();
+  fs::remove(log);
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
