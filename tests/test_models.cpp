@@ -1,5 +1,6 @@
 // Analytical packing models (models/models.hpp): identities on known values, limits, symmetry,
 // curve shape, bad input, and the `resos models` command end to end.
+#include <unistd.h>
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -44,7 +45,9 @@ ModelResults eval(const std::vector<ModelClass>& c, double K = 9.0) {
 }
 
 std::string run_command(const std::string& command, int& status) {
-  const std::string out_file = (std::filesystem::temp_directory_path() / "resos_test_models_out.txt").string();
+  // One file per process: ctest runs the test cases in parallel processes.
+  const std::string out_file =
+      (std::filesystem::temp_directory_path() / ("resos_test_models_out." + std::to_string(::getpid()) + ".txt")).string();
   status = std::system((command + " > " + out_file + " 2>&1").c_str());
   std::ifstream in(out_file);
   std::stringstream ss;
