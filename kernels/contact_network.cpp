@@ -54,7 +54,7 @@ ContactNetwork contact_network(const SphereState& s, const NeighbourList& list) 
   }
 }
 
-void kick_overlapping(SphereState& s, const NeighbourList& list, double amplitude, SplitMix& rng) {
+void kick_overlapping(SphereState& s, const NeighbourList& list, SplitMix& rng) {
   // A sphere with at most 3 contacts cannot be held stably; if it still overlaps it sits on a
   // saddle (a bridge between larger spheres) whose escape is slow: the transverse restoring
   // force is ∝ the overlap. Leaving the saddle takes a sideways step y with y²/(2R) ≈ h, so the
@@ -72,7 +72,7 @@ void kick_overlapping(SphereState& s, const NeighbourList& list, double amplitud
   });
   for (std::size_t i = 0; i < n; ++i) {
     if (z[i] == 0 || z[i] > 3) continue;
-    const double a = s.scale * s.radius[i] * std::min(0.5, amplitude * 2.0 * std::sqrt(worst[i]));
+    const double a = s.scale * s.radius[i] * std::min(0.5, 2.0 * std::sqrt(worst[i]));
     const double dx = a * (2 * rng.uniform() - 1), dy = a * (2 * rng.uniform() - 1), dz = a * (2 * rng.uniform() - 1);
     s.x[i] += dx; s.x[i] -= std::floor(s.x[i]);
     s.y[i] += dy; s.y[i] -= std::floor(s.y[i]);

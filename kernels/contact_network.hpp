@@ -26,8 +26,9 @@ struct ContactNetwork {
 // Contacts are the list's pairs with r < R_i + R_j at the current scale.
 ContactNetwork contact_network(const SphereState& s, const NeighbourList& list);
 
-// Displaces every sphere that overlaps another by a random vector of length ≤ amplitude·R_i:
-// breaks the symmetry of an unstable force balance so the minimiser can leave the saddle.
-void kick_overlapping(SphereState& s, const NeighbourList& list, double amplitude, SplitMix& rng);
+// Displaces every overlapping sphere with at most 3 contacts by a random vector of up to
+// 2·R_i·√δ_i per axis (at most R_i/2): breaks the symmetry of an unstable force balance so the
+// minimiser can leave the saddle.
+void kick_overlapping(SphereState& s, const NeighbourList& list, SplitMix& rng);
 
 }  // namespace resos::kernels

@@ -189,6 +189,8 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
                       std::chrono::duration<double>(now - t0).count()});
   };
 
+  const auto tick = [&](const ForceSums& sums, long k) { report(sums, k, false); };
+
   // Overlap-controlled growth: one continuous FIRE run in which φ grows by up to
   // `compression_step` per step while the largest overlap stays below δ*, and shrinks when it
   // is above (φ ← φ·(1 + rate·clamp(1 − δ/δ*, −1, 1))). At jamming the relaxation cannot keep
@@ -209,7 +211,7 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
   // First: relax the random start (huge overlaps) to the loose level.
   {
     const RelaxResult r = fire.relax(s, levels, list, forces, delta_star, options.quench_steps,
-                                     [&](const ForceSums& sums, long k) { report(sums, k, false); });
+                                     tick);
     total_steps += r.steps;
     spatial_order(s, levels, s.scale, list.skin_factor());
     list.invalidate();
@@ -232,11 +234,12 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
       }
     }
     if (phase == Phase::grow && at - check_step >= window) {
-      if (!falling && phi < check_phi * (1.0 + 0.01 * rate * static_cast<double>(window))) {
-        check_phi = phi;
-        check_step = at;
-        // Stalled: jammed, or held by force chains in unstable balance. The relax returns so
-        // that the contact network is judged on the host (positions synced) between runs.
+      const bool stalled = !falling && phi < check_phi * (1.0 + 0.01 * rate * static_cast<double>(window));
+      check_phi = phi;
+      check_step = at;
+      if (stalled) {
+        // Jammed, or held by force chains in unstable balance. The relax returns so that the
+        // contact network is judged on the host (positions synced) between runs.
         if (growth_kicks < options.max_kicks) {
           check_network = true;
           return false;
@@ -244,8 +247,6 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
         phase = Phase::settle;
         stage = "settle";
       }
-      check_phi = phi;
-      check_step = at;
     }
     if (phase == Phase::hold) {
       if (at - hold_step > 4000) { phase = Phase::settle; stage = "settle"; }  // cannot relax at target
@@ -275,7 +276,7 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
   };
   while (!finished) {
     const RelaxResult r = fire.relax(s, levels, list, forces, tol, options.max_steps - total_steps,
-                                     [&](const ForceSums& sums, long k) { report(sums, k, false); }, 0.0, control);
+                                     tick, 0.0, control);
     total_steps += r.steps;
     if (r.outcome == RelaxOutcome::step_limit) throw std::runtime_error("packing engine: step limit reached before jamming");
     if (check_network) {
@@ -284,7 +285,7 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
         phase = Phase::settle;
         stage = "settle";
       } else {
-        kick_overlapping(s, list, 1.0, rng);
+        kick_overlapping(s, list, rng);
         ++growth_kicks;
       }
     }
@@ -308,18 +309,16 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
     s.scale = scale_for(phi);
     const long budget = std::min<long>(options.refine_budget, options.max_steps - total_steps);
     if (budget <= 0) throw std::runtime_error("packing engine: step limit reached (max_steps)");
-    RelaxResult r = fire.relax(s, levels, list, forces, tol, budget,
-                               [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
+    RelaxResult r = fire.relax(s, levels, list, forces, tol, budget, tick, options.jam_ratio);
     total_steps += r.steps;
     // Held only by force chains in unstable balance (not a rigid backbone): kick, relax again.
     for (int kick = 0; kick < options.max_kicks && r.outcome != RelaxOutcome::valid && total_steps + budget < options.max_steps; ++kick) {
       const ContactNetwork net = contact_network(s, list);
       if (net.rigid()) break;
       const double energy_before = r.sums.energy;
-      kick_overlapping(s, list, 1.0, rng);
+      kick_overlapping(s, list, rng);
       // A freed saddle relaxes within a few hundred steps; a quarter of the trial's budget.
-      r = fire.relax(s, levels, list, forces, tol, std::max<long>(budget / 4, 200),
-                     [&](const ForceSums& sums, long k) { report(sums, k, false); }, options.jam_ratio);
+      r = fire.relax(s, levels, list, forces, tol, std::max<long>(budget / 4, 200), tick, options.jam_ratio);
       total_steps += r.steps;
       // Kicks that do not halve the energy left are not freeing a saddle: the trial is jammed.
       if (r.sums.energy > 0.5 * energy_before) break;

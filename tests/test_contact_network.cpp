@@ -100,14 +100,14 @@ TEST_CASE("contact network: the kick moves overlapping spheres with at most 3 co
   Listed lattice(s);
   SplitMix rng{7};
   const SphereState before = lattice.s;
-  kick_overlapping(lattice.s, lattice.list, 1.0, rng);
+  kick_overlapping(lattice.s, lattice.list, rng);
   CHECK(lattice.s.x == before.x);
   CHECK(lattice.s.y == before.y);
   CHECK(lattice.s.z == before.z);
 
   Listed column(periodic_column());
   const SphereState start = column.s;
-  kick_overlapping(column.s, column.list, 1.0, rng);
+  kick_overlapping(column.s, column.list, rng);
   for (std::size_t i = 0; i < 4; ++i) {
     const double dx = min_image(column.s.x[i] - start.x[i]), dy = min_image(column.s.y[i] - start.y[i]),
                  dz = min_image(column.s.z[i] - start.z[i]);
