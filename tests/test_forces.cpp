@@ -8,33 +8,19 @@
 #include <random>
 #include <vector>
 
+#include "test_states.hpp"
 #include "kernels/fire.hpp"
 #include "kernels/forces.hpp"
 #include "kernels/neighbour_list.hpp"
 #include "kernels/sphere_state.hpp"
 
 using namespace resos::kernels;
+using resos_test::random_state;
+using resos_test::random_state_at;
+using resos_test::scale_for;
 
 namespace {
 
-SphereState random_state(std::vector<double> radius, double phi, std::uint64_t seed) {
-  std::sort(radius.begin(), radius.end());
-  SphereState s;
-  s.resize(radius.size());
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  double v = 0;
-  for (std::size_t i = 0; i < radius.size(); ++i) {
-    s.x[i] = u(rng);
-    s.y[i] = u(rng);
-    s.z[i] = u(rng);
-    s.radius[i] = radius[i];
-    s.id[i] = static_cast<std::int32_t>(i);
-    v += 4.0 / 3.0 * M_PI * radius[i] * radius[i] * radius[i];
-  }
-  s.scale = std::cbrt(phi / v);  // φ = scale³ Σ 4/3 π r³ in the unit cube
-  return s;
-}
 
 // U = Σ_pairs (1 − r/σ)² over all pairs in contact, by brute force (DESIGN §9).
 struct Brute {
@@ -113,7 +99,7 @@ TEST_CASE("forces: energy, max overlap and force scale equal brute force over al
     CAPTURE(phi);
     std::vector<double> r(800);
     for (std::size_t k = 0; k < r.size(); ++k) r[k] = k % 4 == 0 ? 1.0 : 0.3 + 0.1 * static_cast<double>(k % 7);
-    Setup w(random_state(r, phi, 101));
+    Setup w(random_state_at(r, phi, 101));
     const ForceSums sums = w.forces.compute(w.s, w.list, 1);
     const Brute b = brute_energy(w.s);
     REQUIRE(b.energy > 0);
@@ -142,7 +128,7 @@ TEST_CASE("forces: energy, max overlap and force scale equal brute force over al
 
 TEST_CASE("forces: F = −∇U by finite differences, monodisperse and size ratio 1000") {
   SUBCASE("monodisperse") {
-    Setup w(random_state(std::vector<double>(500, 1.0), 0.7, 111));
+    Setup w(random_state_at(std::vector<double>(500, 1.0), 0.7, 111));
     std::vector<std::size_t> pick;
     for (std::size_t i = 0; i < w.s.size() && pick.size() < 25; ++i)
       if (w.list.count(i) > 0) pick.push_back(i);
@@ -153,7 +139,7 @@ TEST_CASE("forces: F = −∇U by finite differences, monodisperse and size rati
     std::vector<double> r(3000, 1e-3);
     r.insert(r.end(), 300, 0.05);
     r.insert(r.end(), 3, 1.0);
-    SphereState s = random_state(r, 0.5, 112);
+    SphereState s = random_state_at(r, 0.5, 112);
     s.scale = 0.12;  // large R = 0.12 in the unit cube, R_i + R_j < 1/2
     Setup w(std::move(s));
     const std::size_t n = w.s.size();
@@ -213,7 +199,7 @@ TEST_CASE("forces: thread counts agree, and the same thread count repeats bit fo
   std::mt19937_64 rng(121);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int k = 0; k < 4000; ++k) r.push_back(std::pow(10.0, -u(rng)));
-  Setup w(random_state(r, 0.75, 122), 4);
+  Setup w(random_state_at(r, 0.75, 122), 4);
   std::vector<std::vector<double>> fx(5);
   std::vector<double> energy(5);
   // 4 threads, then 2, 1, 4 again: the per-thread buffers must start from zero every time.
@@ -246,7 +232,7 @@ TEST_CASE("forces: FIRE, a dilute overlapping state relaxes to overlap-free") {
     CAPTURE(threads);
     std::vector<double> r(600);
     for (std::size_t k = 0; k < r.size(); ++k) r[k] = k % 3 == 0 ? 1.4 : 1.0;
-    Setup w(random_state(r, 0.45, 131), threads);
+    Setup w(random_state_at(r, 0.45, 131), threads);
     const double u0 = brute_energy(w.s).energy;
     REQUIRE(u0 > 0);
     FireMinimiser fire(FireParameters{}, threads);
@@ -266,7 +252,7 @@ TEST_CASE("forces: FIRE, a dilute overlapping state relaxes to overlap-free") {
 }
 
 TEST_CASE("forces: FIRE, far above jamming the relaxation reports jammed, with finite state") {
-  Setup w(random_state(std::vector<double>(400, 1.0), 0.85, 141));
+  Setup w(random_state_at(std::vector<double>(400, 1.0), 0.85, 141));
   FireMinimiser fire(FireParameters{}, 1);
   const RelaxResult res = fire.relax(w.s, w.levels, w.list, w.forces, 1e-4, 50000, {});
   CHECK(res.outcome == RelaxOutcome::jammed);
@@ -281,14 +267,14 @@ TEST_CASE("forces: FIRE, far above jamming the relaxation reports jammed, with f
 
 TEST_CASE("forces: FIRE, step limit and the control callback") {
   SUBCASE("a step limit stops the run") {
-    Setup w(random_state(std::vector<double>(300, 1.0), 0.6, 151));
+    Setup w(random_state_at(std::vector<double>(300, 1.0), 0.6, 151));
     FireMinimiser fire(FireParameters{}, 1);
     const RelaxResult res = fire.relax(w.s, w.levels, w.list, w.forces, 1e-12, 10, {});
     CHECK(res.outcome == RelaxOutcome::step_limit);
     CHECK(res.steps == 10);
   }
   SUBCASE("control may grow the spheres and stop the run") {
-    Setup w(random_state(std::vector<double>(300, 1.0), 0.3, 152));
+    Setup w(random_state_at(std::vector<double>(300, 1.0), 0.3, 152));
     FireMinimiser fire(FireParameters{}, 1);
     const double scale0 = w.s.scale;
     long calls = 0;

@@ -12,41 +12,20 @@
 #include <utility>
 #include <vector>
 
+#include "test_states.hpp"
 #include "kernels/neighbour_list.hpp"
 #include "kernels/packing.hpp"
 #include "kernels/sphere_state.hpp"
 
 using namespace resos::kernels;
+using resos_test::random_state;
+using resos_test::random_state_at;
+using resos_test::scale_for;
 
 namespace {
 
 using Pair = std::pair<std::int32_t, std::int32_t>;
 
-// A state in the unit cube with the given caller radii (sorted ascending, as the engine stores
-// them) at uniform random positions.
-SphereState random_state(std::vector<double> radius, double scale, std::uint64_t seed) {
-  std::sort(radius.begin(), radius.end());
-  SphereState s;
-  s.resize(radius.size());
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (std::size_t i = 0; i < radius.size(); ++i) {
-    s.x[i] = u(rng);
-    s.y[i] = u(rng);
-    s.z[i] = u(rng);
-    s.radius[i] = radius[i];
-    s.id[i] = static_cast<std::int32_t>(i);
-  }
-  s.scale = scale;
-  return s;
-}
-
-// Scale that gives packing density φ in the unit cube: φ = scale³ Σ 4/3 π r³.
-double scale_for(const std::vector<double>& radius, double phi) {
-  double v = 0;
-  for (double r : radius) v += 4.0 / 3.0 * M_PI * r * r * r;
-  return std::cbrt(phi / v);
-}
 
 // Every pair (i < j) whose minimum-image distance is below scale·(r_i + r_j + skin(i, j)), by
 // brute force over all pairs.
