@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.hpp"
+#include "app/engine_flags.hpp"
 #include "app/progress_line.hpp"
 #include "io/json_file.hpp"
 #include "io/mixture_file.hpp"
@@ -65,6 +66,7 @@ struct EstimateArgs : SetupArgs {
   double skip_bound = default_skip_bound;
   double overlap = 1e-4;
   std::string device = "cpu";
+  std::string anneal = "auto";
   std::string compare;
   bool quiet = false;
 };
@@ -105,13 +107,6 @@ std::vector<double> parse_list(const std::string& text) {
   }
   if (out.empty()) throw std::invalid_argument("--boundaries: give a list of diameters, e.g. 0.5,1,2");
   return out;
-}
-
-kernels::Device parse_device(const std::string& d) {
-  if (d == "cpu") return kernels::Device::cpu;
-  if (d == "gpu") return kernels::Device::gpu;
-  if (d == "auto") return kernels::Device::automatic;
-  throw std::invalid_argument("--device " + d + ": use cpu, gpu or auto");
 }
 
 void add_setup_options(CLI::App* cmd, SetupArgs& a) {
@@ -296,6 +291,7 @@ void run_estimate(const EstimateArgs& a) {
   if (!(a.overlap > 0.0 && a.overlap < 1.0)) throw std::invalid_argument("--overlap: the relative overlap tolerance must lie in (0, 1)");
   o.packing.max_relative_overlap = a.overlap;
   o.packing.device = parse_device(a.device);
+  o.packing.anneal = parse_anneal(a.anneal);
   o.resume_dir = a.resume;
 
   if (!a.quiet) {
@@ -419,6 +415,7 @@ void run_estimate(const EstimateArgs& a) {
                    {"skip_bound", a.skip_bound},
                    {"overlap", a.overlap},
                    {"device", a.device},
+                   {"anneal", a.anneal},
                    {"resume", a.resume},
                    {"snapshots", a.snapshots}};
     j["distribution"] = {{"diameter", psd.diameter}, {"probability", psd.probability}};
@@ -451,6 +448,7 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping (default 0.4; lowered to the smallest local density packed so far)");
   cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing (default 1e-4)");
   cmd->add_option("--device", args->device, "cpu, gpu or auto (default cpu)");
+  cmd->add_option("--anneal", args->anneal, anneal_help)->check(CLI::IsMember({"auto", "on", "off"}));
   cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate");
   cmd->add_flag("--quiet", args->quiet, "no setup table or progress lines");
   cmd->callback([args] { run_estimate(*args); });

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.hpp"
+#include "app/engine_flags.hpp"
 #include "app/progress_line.hpp"
 #include "io/json_file.hpp"
 #include "io/mixture_file.hpp"
@@ -36,13 +37,8 @@ struct PackArgs {
   std::optional<double> density_tolerance, target, initial_density;
   std::string accuracy = "standard";
   std::string device = "cpu";
+  std::string anneal = "auto";
 };
-
-kernels::Device parse_device(const std::string& d) {
-  if (d == "cpu") return kernels::Device::cpu;
-  if (d == "gpu") return kernels::Device::gpu;
-  return kernels::Device::automatic;
-}
 
 // ξ's offset u in (0, 1] of the systematic sample, from the seed.
 double sample_offset(std::uint64_t seed) {
@@ -67,6 +63,7 @@ void run_pack(const PackArgs& a) {
   if (a.target) opt.target_density = *a.target;
   if (a.initial_density) opt.initial_density = *a.initial_density;
   opt.device = parse_device(a.device);
+  opt.anneal = parse_anneal(a.anneal);
   ProgressLine line(a.quiet);
   if (line.enabled()) opt.progress = [&](const kernels::PackingProgress& p) { line.show("pack: ", p); };
   const kernels::Packing p = kernels::pack(d, opt);
@@ -148,7 +145,13 @@ void run_pack(const PackArgs& a) {
                     {"compression_overlap", opt.compression_overlap},
                     {"target_density", opt.target_density},
                     {"initial_density", opt.initial_density},
-                    {"max_kicks", opt.max_kicks}};
+                    {"max_kicks", opt.max_kicks},
+                    {"anneal", a.anneal},
+                    {"anneal_overlap", opt.anneal_overlap},
+                    {"anneal_decay", opt.anneal_decay},
+                    {"anneal_floor", opt.anneal_floor}};
+    j["annealed"] = p.annealed;
+    j["polydispersity"] = p.polydispersity;
     if (!a.snapshot.empty()) j["snapshot"] = a.snapshot;
     io::write_json_atomically(a.json, j);
   }
@@ -175,6 +178,8 @@ void add_pack_command(CLI::App& app) {
   cmd->add_option("--target", args->target, "stop at the first valid state with this packing density")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--initial-density", args->initial_density, "packing density of the random start that is quenched (default 0.70)")
       ->check(CLI::Range(0.3, 1.5));
+  cmd->add_option("--anneal", args->anneal, anneal_help)
+      ->check(CLI::IsMember({"auto", "on", "off"}));
   cmd->add_option("--device", args->device, "where the kernels run: cpu | gpu | auto (default cpu)")
       ->check(CLI::IsMember({"cpu", "gpu", "auto"}));
   cmd->add_flag("--quiet", args->quiet, "print nothing but errors and warnings");

@@ -1,8 +1,10 @@
 // Engine benchmark on synthetic samples: monodisperse, log-normal radii, power-law PSDs.
 //   bench_engine --n 10000 --dist mono --seed 1 [--threads T] [--overlap TOL] [--dphi TOL] [--step S]
+//                [--anneal auto|on|off] [--anneal-overlap D] [--anneal-decay F] [--anneal-floor D] ...
 //   dist: mono | lognormal:DELTA (relative std of radii) | power:RATIO (number density ∝ d^-3.5
 //   between d_max/RATIO and d_max, the volume of a sieve curve with q = 0.5) | uniform:RATIO |
-//   numpow:RATIO:EXP (number density ∝ d^-EXP; EXP = 1 log-uniform)
+//   numpow:RATIO:EXP (number density ∝ d^-EXP; EXP = 1 log-uniform) |
+//   classes:d1/v1,d2/v2,... (discrete sizes with volume shares, e.g. a glass-bead mixture)
 // Prints one JSON line per run.
 #include <omp.h>
 
@@ -60,6 +62,24 @@ std::vector<double> make_sample(const std::string& dist, std::size_t n, std::uin
     const double nl = share / (value * value * value) / (share / (value * value * value) + (1.0 - share));
     const std::size_t large = static_cast<std::size_t>(std::llround(nl * static_cast<double>(n)));
     for (std::size_t i = 0; i < large; ++i) d[i] = value;
+  } else if (kind == "classes") {
+    // classes:d1/v1,d2/v2,...: discrete sizes with volume shares v (a glass-bead mixture),
+    // numbers ∝ v/d³ rounded so that they sum to n.
+    std::vector<double> ds, w;
+    std::string rest = dist.substr(colon + 1);
+    for (std::size_t p = 0; p < rest.size();) {
+      const auto q = rest.find(',', p), sl = rest.find('/', p);
+      ds.push_back(std::stod(rest.substr(p, sl - p)));
+      w.push_back(std::stod(rest.substr(sl + 1, q == std::string::npos ? std::string::npos : q - sl - 1)) / std::pow(ds.back(), 3));
+      p = q == std::string::npos ? rest.size() : q + 1;
+    }
+    double wt = 0; for (double x : w) wt += x;
+    std::size_t k = 0; double acc = 0;
+    for (std::size_t c = 0; c < ds.size(); ++c) {
+      acc += w[c] / wt;
+      const std::size_t to = c + 1 == ds.size() ? n : static_cast<std::size_t>(std::llround(acc * static_cast<double>(n)));
+      for (; k < to; ++k) d[k] = ds[c];
+    }
   } else if (kind == "uniform") {
     for (auto& x : d) x = 1.0 / value + u(rng) * (1.0 - 1.0 / value);
   } else {
@@ -93,6 +113,10 @@ int main(int argc, char** argv) {
     else if (k == "--delta") opt.compression_overlap = std::stod(v);
     else if (k == "--rate") opt.compression_step = std::stod(v);
     else if (k == "--quench") opt.quench_steps = std::stol(v);
+    else if (k == "--anneal") opt.anneal = v == "on" ? resos::kernels::Anneal::on : v == "off" ? resos::kernels::Anneal::off : resos::kernels::Anneal::automatic;
+    else if (k == "--anneal-overlap") opt.anneal_overlap = std::stod(v);
+    else if (k == "--anneal-decay") opt.anneal_decay = std::stod(v);
+    else if (k == "--anneal-floor") opt.anneal_floor = std::stod(v);
     else if (k == "--kicks") opt.max_kicks = std::stoi(v);
     else if (k == "--device") opt.device = v == "gpu" ? resos::kernels::Device::gpu : v == "auto" ? resos::kernels::Device::automatic : resos::kernels::Device::cpu;
     else if (k == "--repeat") repeat = std::stoi(v);
@@ -110,10 +134,11 @@ int main(int argc, char** argv) {
     for (double x : d) { dmin = std::min(dmin, x); dmax = std::max(dmax, x); }
     std::printf("{\"dist\":\"%s\",\"n\":%zu,\"seed\":%llu,\"threads\":%d,\"phi\":%.6f,\"upper\":%.6f,\"overlap\":%.3g,"
                 "\"seconds\":%.3f,\"steps\":%ld,\"rebuilds\":%ld,\"levels\":%d,\"size_ratio\":%.1f,\"dmax_over_L\":%.4f,"
-                "\"us_per_sphere_step\":%.4f,\"pairs_per_sphere\":%.2f}\n",
+                "\"us_per_sphere_step\":%.4f,\"pairs_per_sphere\":%.2f,\"annealed\":%s}\n",
                 dist.c_str(), n, static_cast<unsigned long long>(opt.seed), p.threads, p.packing_density, p.upper_bound,
                 p.max_relative_overlap, p.seconds, p.steps, p.neighbour_rebuilds, p.grid_levels, dmax / dmin,
-                dmax / p.box_length, 1e6 * p.seconds / (static_cast<double>(p.steps) * static_cast<double>(n)), p.pairs_per_sphere);
+                dmax / p.box_length, 1e6 * p.seconds / (static_cast<double>(p.steps) * static_cast<double>(n)), p.pairs_per_sphere,
+                p.annealed ? "true" : "false");
     if (std::getenv("RESOS_CONTACTS")) {
       const double L = p.box_length, tol = 1e-3;
       std::vector<int> z(n, 0);

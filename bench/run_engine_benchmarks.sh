@@ -28,7 +28,10 @@ for s in $sections; do
         timed "$f" "$engine" --n 10000 --dist $d --seed $seed; done; done
       # broad PSDs: log-uniform number density over 1, 2 and 3 decades (adding fines must not lower φ)
       for seed in 1 2 3; do for d in numpow:10:1 numpow:100:1 numpow:1000:1; do
-        timed "$f" "$engine" --n 10000 --dist $d --seed $seed; done; done ;;
+        timed "$f" "$engine" --n 10000 --dist $d --seed $seed; done; done
+      # the annealed settle on and off: log-normal 0.3 and the Fuller1 glass-bead PSD (4 sizes by volume)
+      for seed in 1 2 3; do for d in lognormal:0.3 classes:0.444/37.95,0.940/18.06,1.552/16.13,2.963/27.86; do
+        for a in on off; do timed "$f" "$engine" --n 10000 --dist $d --seed $seed --anneal $a; done; done; done ;;
     ratios)        # time per sphere per step at size ratio 1, 10, 100, 1000 (number ∝ 1/d), same N
       for r in 1 10 100 1000; do
         d=numpow:$r:1; [ $r = 1 ] && d=mono
@@ -47,9 +50,11 @@ for s in $sections; do
       for n in 10000 50000; do
         timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 0
         timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 2e-3 --dphi 5e-4
-        timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 1e-3 --dphi 1e-4 --quench 3000 --budget 4000
+        timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 1e-3 --dphi 1e-4 --quench 3000 --budget 4000 --anneal-decay 0.9998
+        timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 0 --anneal off
         timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 0
         timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 2e-3 --dphi 5e-4
+        timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 1e-3 --dphi 1e-4 --quench 3000 --budget 4000 --anneal-decay 0.9998
       done ;;
   esac
 done

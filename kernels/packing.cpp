@@ -80,18 +80,21 @@ void apply_accuracy(PackingOptions& options, Accuracy accuracy) {
       options.refine_step = 0;
       options.quench_steps = defaults.quench_steps;
       options.density_tolerance = defaults.density_tolerance;
+      options.anneal_decay = defaults.anneal_decay;
       break;
     case Accuracy::standard:
       options.refine_step = defaults.refine_step;
       options.quench_steps = defaults.quench_steps;
       options.density_tolerance = defaults.density_tolerance;
       options.refine_budget = defaults.refine_budget;
+      options.anneal_decay = defaults.anneal_decay;
       break;
     case Accuracy::fine:
       options.refine_step = 1e-3;
       options.quench_steps = 3000;
       options.density_tolerance = 1e-4;
       options.refine_budget = 4000;
+      options.anneal_decay = 0.9998;
       break;
   }
 }
@@ -118,6 +121,15 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
     volume += 4.0 / 3.0 * std::numbers::pi * s.radius[k] * s.radius[k] * s.radius[k];
   }
   std::vector<GridLevel> levels = make_levels(s.radius);
+  double d_mean = 0.0, d_var = 0.0;  // Welford
+  for (std::size_t k = 0; k < n; ++k) {
+    const double d = 2.0 * s.radius[k], step = d - d_mean;
+    d_mean += step / static_cast<double>(k + 1);
+    d_var += step * (d - d_mean);
+  }
+  const double polydispersity = std::sqrt(d_var / static_cast<double>(n)) / d_mean;
+  const bool anneal = options.anneal == Anneal::on ||
+                      (options.anneal == Anneal::automatic && polydispersity >= options.anneal_polydispersity);
   const auto scale_for = [&](double phi) { return std::cbrt(phi / volume); };  // L = 1: φ = scale³·V
 
   // Minimum image needs R_i + R_j < L/2 for the two largest spheres.
@@ -174,6 +186,8 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
   out.num_devices = plan.num_devices;
   out.ran_on_initial_device = plan.initial_device;
   out.grid_levels = static_cast<int>(levels.size());
+  out.annealed = anneal;
+  out.polydispersity = polydispersity;
   double phi_valid = 0.0, phi_jammed = 0.0;
   std::vector<double> best_x, best_y, best_z;
   long total_steps = 0;
@@ -200,7 +214,7 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
   enum class Phase { grow, settle, hold };
   Phase phase = Phase::grow;
   const double tol = options.max_relative_overlap;
-  double delta_star = std::max(options.compression_overlap, 2 * tol);
+  double delta_star = std::max(anneal ? options.anneal_overlap : options.compression_overlap, 2 * tol);
   const double rate = options.compression_step;
   const long window = 200;
   long check_step = 0, hold_step = 0;
@@ -252,7 +266,10 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
       if (at - hold_step > 4000) { phase = Phase::settle; stage = "settle"; }  // cannot relax at target
       return true;
     }
-    if (phase == Phase::settle) delta_star = std::max(0.5 * tol, delta_star * 0.99);
+    if (phase == Phase::settle) {
+      const double decay = anneal && delta_star > options.anneal_floor ? options.anneal_decay : 0.99;
+      delta_star = std::max(0.5 * tol, delta_star * decay);
+    }
     // Shrink only when the relaxation has stalled: while the largest overlap still falls
     // (a small sphere leaving a large one it started inside), hold φ instead.
     double drive = std::clamp(1.0 - sums.max_overlap / delta_star, -1.0, 1.0);

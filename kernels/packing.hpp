@@ -24,6 +24,9 @@ struct SampleError : std::invalid_argument {
 
 enum class Device { cpu, gpu, automatic };
 
+// Annealed settle for broad samples (see PackingOptions::anneal).
+enum class Anneal { automatic, on, off };
+
 struct PackingProgress {
   const char* stage;            // "relax", "compress", "bisect", "verify"
   double packing_density;       // current φ
@@ -44,6 +47,17 @@ struct PackingOptions {
   long quench_steps = 1000;             // minimiser steps at the random start before growth control
   double refine_step = 2e-3;            // relative φ step of the refinement after the growth stage
   long refine_budget = 2000;            // minimiser steps of one refinement trial before it counts as jammed
+  // Annealed settle: growth holds the largest overlap near anneal_overlap, and the settle lowers
+  // that bound by anneal_decay per step (down to anneal_floor, then by 1 % per step). Spheres of
+  // several sizes need the slow deflation to rearrange: fines are squeezed into the voids of the
+  // coarse ones while overlaps still let them pass (a Fuller glass-bead mixture jams at 0.697
+  // instead of 0.672). A monodisperse sample gains nothing but time. automatic: on when the
+  // diameters' relative standard deviation is at least anneal_polydispersity.
+  Anneal anneal = Anneal::automatic;
+  double anneal_polydispersity = 0.05;
+  double anneal_overlap = 5e-2;
+  double anneal_decay = 0.9995;
+  double anneal_floor = 1e-3;
   int max_kicks = 8;                    // refinement: kicks of a trial held by unstable force chains before it counts as jammed
   double jam_ratio = 1e-2;              // a trial is jammed once |ΣF| < jam_ratio·|pair forces|
   double target_density = 0;            // > 0: return at the first valid state with φ ≥ this
@@ -60,6 +74,8 @@ struct Packing {
   double upper_bound = 0;               // smallest φ found jammed (0 if stopped at target first)
   double max_relative_overlap = 0;      // from the independent verification pass
   bool reached_target = false;          // stopped early at target_density
+  bool annealed = false;                // the annealed settle was used (PackingOptions::anneal)
+  double polydispersity = 0;            // std(d)/mean(d) of the sample
   long steps = 0;                       // minimiser steps
   long neighbour_rebuilds = 0;
   double pairs_per_sphere = 0;          // Verlet list entries per sphere at the end
@@ -76,7 +92,7 @@ struct Packing {
 // Accuracy presets of the protocol (bench/README.md has their time against error):
 //   fast      growth + settle only (no refinement);
 //   standard  + refinement steps of 0.2 % with bisection to 5e-4 (the default);
-//   fine      longer quench, refinement steps of 0.1 %, bisection to 1e-4.
+//   fine      longer quench, refinement steps of 0.1 %, bisection to 1e-4, slower anneal.
 enum class Accuracy { fast, standard, fine };
 void apply_accuracy(PackingOptions& options, Accuracy accuracy);
 

@@ -24,6 +24,10 @@ using clock_type = std::chrono::steady_clock;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 constexpr int resume_format = 1;
 
+const char* anneal_name(kernels::Anneal a) {
+  return a == kernels::Anneal::on ? "on" : a == kernels::Anneal::off ? "off" : "auto";
+}
+
 double seconds_since(clock_type::time_point start) { return std::chrono::duration<double>(clock_type::now() - start).count(); }
 
 // Temporary file in the same folder, renamed into place: an interrupted run never leaves a
@@ -132,6 +136,7 @@ json record_of(const FractionOutcome& o) {
           {"packing_seed", o.packing_seed},
           {"seconds", o.seconds},
           {"steps", o.steps},
+          {"annealed", o.annealed},
           {"device", o.device},
           {"warnings", o.warnings}};
 }
@@ -152,6 +157,7 @@ void restore(FractionOutcome& o, const json& r, const std::filesystem::path& whe
   o.max_relative_overlap = r.at("max_relative_overlap").get<double>();
   o.seconds = r.at("seconds").get<double>();
   o.steps = r.at("steps").get<long>();
+  o.annealed = r.value("annealed", false);
   o.device = r.at("device").get<std::string>();
   o.warnings = r.at("warnings").get<std::vector<std::string>>();
   o.resumed = true;
@@ -226,7 +232,12 @@ json resume_inputs(const NumberDistribution& psd, const Setup& setup, const Esti
             {"refine_step", k.refine_step},
             {"refine_budget", k.refine_budget},
             {"jam_ratio", k.jam_ratio},
-            {"max_steps", k.max_steps}}}};
+            {"max_steps", k.max_steps},
+            {"anneal", anneal_name(k.anneal)},
+            {"anneal_polydispersity", k.anneal_polydispersity},
+            {"anneal_overlap", k.anneal_overlap},
+            {"anneal_decay", k.anneal_decay},
+            {"anneal_floor", k.anneal_floor}}}};
 }
 
 std::string fingerprint(const json& inputs) {
@@ -336,6 +347,7 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
           o.packing_density = packing.packing_density;
           o.max_relative_overlap = packing.max_relative_overlap;
           o.steps = packing.steps;
+          o.annealed = packing.annealed;
           o.device = packing.device;
           o.warnings = packing.warnings;
           if (store) store->save(r, f.index, record_of(o));
@@ -492,6 +504,7 @@ json to_json(const EstimateResult& r) {
                            {"offset", o.offset},
                            {"packing_seed", o.packing_seed},
                            {"steps", o.steps},
+                           {"annealed", o.annealed},
                            {"device", o.device},
                            {"warnings", o.warnings}});
     }
@@ -527,6 +540,7 @@ json to_json(const EstimateResult& r) {
             {"initial_density", k.initial_density},
             {"compression_step", k.compression_step},
             {"max_steps", k.max_steps},
+            {"anneal", anneal_name(k.anneal)},
             {"threads", k.threads},
             {"device", k.device == kernels::Device::cpu ? "cpu" : k.device == kernels::Device::gpu ? "gpu" : "auto"}}},
           {"fingerprint", r.fingerprint},

@@ -74,6 +74,7 @@ struct FractionOutcome {
   std::uint64_t packing_seed = 0;
   double seconds = 0;                 // packing time (as recorded when resumed)
   long steps = 0;
+  bool annealed = false;              // the engine used its annealed settle (PackingOptions::anneal)
   bool resumed = false;               // read from the resume directory
   std::string device;
   std::vector<std::string> warnings;

@@ -437,3 +437,27 @@ TEST_CASE("packing: a bidisperse mixture (size ratio 6.4, 60 % large by volume) 
   CHECK(p.packing_density > 0.66);
   CHECK(p.upper_bound > 0.66);
 }
+
+TEST_CASE("packing: the annealed settle packs a three-size mixture denser, and is chosen by polydispersity") {
+  // Diameters 1, 2, 4 with volume shares 30/30/40 %, 3000 spheres in all (numbers ∝ share/d³).
+  const double share[3] = {30, 30, 40}, size[3] = {1, 2, 4};
+  double w[3], wt = 0;
+  for (int c = 0; c < 3; ++c) wt += w[c] = share[c] / (size[c] * size[c] * size[c]);
+  std::vector<double> d;
+  for (int c = 0; c < 3; ++c) d.insert(d.end(), static_cast<std::size_t>(std::lround(3000 * w[c] / wt)), size[c]);
+  PackingOptions opt = fast_options(2);
+  const Packing annealed = pack(d, opt);  // automatic: std(d)/mean(d) ≈ 0.3
+  opt.anneal = Anneal::off;
+  const Packing plain = pack(d, opt);
+  check_valid(annealed, d);
+  check_valid(plain, d);
+  CHECK(annealed.annealed);
+  CHECK_FALSE(plain.annealed);
+  CHECK(annealed.polydispersity == doctest::Approx(0.3).epsilon(0.2));
+  // Seeds 2–4 (native build): 0.7089 / 0.7076 / 0.7069 annealed against 0.6954 / 0.6954 / 0.6965.
+  CHECK(annealed.packing_density > plain.packing_density + 0.006);
+  CHECK(annealed.packing_density < 0.74);
+  // Equal spheres: nothing to anneal, the plain protocol.
+  const std::vector<double> mono(500, 1.0);
+  CHECK_FALSE(pack(mono, fast_options(2)).annealed);
+}
