@@ -56,7 +56,7 @@ FirePower fire_power_device(const SphereState& s, DeviceForceField& f) {
 void fire_move_device(SphereState& s, const std::vector<GridLevel>& levels, DeviceForceField& f, const FireMove& mv,
                       std::vector<double>& level_disp) {
   const double *fx = f.fx(), *fy = f.fy(), *fz = f.fz(), *km = f.stiffness();
-  const double *xr = f.x_ref(), *yr = f.y_ref(), *zr = f.z_ref();
+  const float *xr = f.x_ref(), *yr = f.y_ref(), *zr = f.z_ref();
   double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data();
   double *pvx = s.vx.data(), *pvy = s.vy.data(), *pvz = s.vz.data();
   const double dt = mv.dt, back = mv.back, keep = mv.keep, c1 = mv.c1, mix = mv.mix;
@@ -87,7 +87,7 @@ void fire_move_device(SphereState& s, const std::vector<GridLevel>& levels, Devi
 
 void displacement_device(const SphereState& s, const std::vector<GridLevel>& levels, DeviceForceField& f,
                          std::vector<double>& level_disp) {
-  const double *xr = f.x_ref(), *yr = f.y_ref(), *zr = f.z_ref();
+  const float *xr = f.x_ref(), *yr = f.y_ref(), *zr = f.z_ref();
   const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data();
   for (std::size_t q = 0; q < levels.size(); ++q) {
     const std::size_t b = levels[q].begin, e = levels[q].end;

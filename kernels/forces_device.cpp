@@ -25,7 +25,7 @@ void DeviceForceField::release_list() {
   if (!listed_) return;
   const std::size_t n = n_, np = pairs_, ne = pair_of_.size();
   [[maybe_unused]] const std::int32_t *own = owner_, *nb = neighbour_;
-  [[maybe_unused]] const double *xr = xr_, *yr = yr_, *zr = zr_;
+  [[maybe_unused]] const float *xr = xr_, *yr = yr_, *zr = zr_;
   [[maybe_unused]] const std::int64_t *start = start_.data(), *pair_of = pair_of_.data();
 #pragma omp target exit data device(device_) map(delete : own[0:np], nb[0:np], xr[0:n], yr[0:n], zr[0:n], \
                                                      start[0:n + 1], pair_of[0:ne])
@@ -62,7 +62,7 @@ void DeviceForceField::upload_list(const NeighbourList& list) {
   xr_ = list.x_ref().data();
   yr_ = list.y_ref().data();
   zr_ = list.z_ref().data();
-  [[maybe_unused]] const double *xr = xr_, *yr = yr_, *zr = zr_;
+  [[maybe_unused]] const float *xr = xr_, *yr = yr_, *zr = zr_;
   [[maybe_unused]] const std::int64_t *start = start_.data(), *pair_of = pair_of_.data();
   const std::size_t ne = pair_of_.size();
 #pragma omp target enter data device(device_) map(to : own[0:np], nb[0:np], xr[0:n], yr[0:n], zr[0:n], \

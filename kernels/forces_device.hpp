@@ -52,9 +52,9 @@ class DeviceForceField {
   const double* fy() const { return fy_.data(); }
   const double* fz() const { return fz_.data(); }
   const double* stiffness() const { return km_.data(); }
-  const double* x_ref() const { return xr_; }
-  const double* y_ref() const { return yr_; }
-  const double* z_ref() const { return zr_; }
+  const float* x_ref() const { return xr_; }
+  const float* y_ref() const { return yr_; }
+  const float* z_ref() const { return zr_; }
   double* partial() { return partial_.data(); }  // chunks × 4 doubles, device scratch
 
  private:
@@ -69,7 +69,7 @@ class DeviceForceField {
   const std::int32_t* owner_ = nullptr;   // owner_store_ (the device's copy of the pairs' owners)
   const std::int32_t* neighbour_ = nullptr;
   std::vector<std::int32_t> owner_store_;
-  const double *xr_ = nullptr, *yr_ = nullptr, *zr_ = nullptr;
+  const float *xr_ = nullptr, *yr_ = nullptr, *zr_ = nullptr;
   std::vector<std::int64_t> start_, pair_of_;
 };
 

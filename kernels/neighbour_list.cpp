@@ -172,9 +172,9 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   }
   split_ = weighted_splits(offset_, threads);
 
-  x_ref_ = s.x;
-  y_ref_ = s.y;
-  z_ref_ = s.z;
+  x_ref_.assign(s.x.begin(), s.x.end());
+  y_ref_.assign(s.y.begin(), s.y.end());
+  z_ref_.assign(s.z.begin(), s.z.end());
   scale_ref_ = scale;
   ++builds_;
 }
@@ -186,7 +186,7 @@ bool NeighbourList::needs_rebuild(const std::vector<double>& displacement, doubl
   const std::size_t nl = levels.size();
   for (std::size_t p = 0; p < nl; ++p)
     for (std::size_t q = p; q < nl; ++q) {
-      if (displacement[p] + displacement[q] + growth * (levels[p].r_max + levels[q].r_max) >= scale_ref_ * skin_[p * nl + q]) {
+      if (displacement[p] + displacement[q] + 2.0 * ref_error + growth * (levels[p].r_max + levels[q].r_max) >= scale_ref_ * skin_[p * nl + q]) {
         trip_ = {static_cast<int>(p), static_cast<int>(q)};
         return true;
       }

@@ -48,9 +48,13 @@ class NeighbourList {
   // displacement since the build in each level (`displacement[q]`, unit-cube lengths).
   // Called once per minimiser step.
   bool needs_rebuild(const std::vector<double>& displacement, double scale, const std::vector<GridLevel>& levels);
-  const std::vector<double>& x_ref() const { return x_ref_; }
-  const std::vector<double>& y_ref() const { return y_ref_; }
-  const std::vector<double>& z_ref() const { return z_ref_; }
+  // Positions at the last build, in single precision (12 bytes per sphere less at 10^6 spheres):
+  // a displacement measured against them is short by at most ref_error, which needs_rebuild adds.
+  const std::vector<float>& x_ref() const { return x_ref_; }
+  const std::vector<float>& y_ref() const { return y_ref_; }
+  const std::vector<float>& z_ref() const { return z_ref_; }
+  // |x − float(x)| ≤ 2^-25 per coordinate in [0, 1): √3·2^-25 < 2^-24 for a displacement.
+  static constexpr double ref_error = 0x1p-24;
   bool built_for(std::size_t n) const { return offset_.size() == n + 1; }
   // Forces a rebuild at the next use (after the spheres were reordered).
   void invalidate() { offset_.clear(); }
@@ -73,7 +77,7 @@ class NeighbourList {
   std::vector<std::size_t> offset_;
   std::vector<std::int32_t> neighbour_;
   std::vector<std::size_t> split_;
-  std::vector<double> x_ref_, y_ref_, z_ref_;
+  std::vector<float> x_ref_, y_ref_, z_ref_;
   double scale_ref_ = 0;
   std::vector<int> level_of_;                       // scratch of build()
   std::vector<std::vector<std::int32_t>> local_;
