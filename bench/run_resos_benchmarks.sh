@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller fuller_naive wide fuller3_direct convergence window (default: fuller fuller_naive wide)
+# sections: fuller fuller_naive wide fuller3_direct convergence window wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -22,9 +22,10 @@ for s in $sections; do
     wide)          # the wide concrete-like mixture, about 30 fractions
       run wide-50k estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1
       [ "${WIDE_200K:-0}" = 1 ] && run wide-200k estimate examples/concrete_wide.toml --n 200000 --active-share 0.5 --seed 1 ;;
-    fuller3_direct) # a direct packing of Fuller3 with 10^6 spheres
-      echo "# $(date -u +%FT%TZ): pack fuller3 1e6" >> "$log"
-      /usr/bin/time -f "wall %e s, user %U s, max rss %M kB" -a -o "$log" "$resos" pack examples/fuller3.toml --n 1000000 --quiet --json "$out/resos-fuller3-direct-1e6.json" >> "$log" 2>&1 ;;
+    fuller3_direct) # a direct packing of Fuller3 with 10^6 spheres (DIRECT_N, DIRECT_ACCURACY)
+      dn=${DIRECT_N:-1000000}
+      echo "# $(date -u +%FT%TZ): pack fuller3 n $dn" >> "$log"
+      /usr/bin/time -f "wall %e s, user %U s, max rss %M kB" -a -o "$log" "$resos" pack examples/fuller3.toml --n $dn --accuracy ${DIRECT_ACCURACY:-standard} --quiet --json "$out/resos-fuller3-direct-$dn.json" >> "$log" 2>&1 ;;
     convergence)   # time against error: N and m on Fuller3
       for n in 10000 50000 200000; do run "fuller3-n$n" estimate examples/fuller3.toml --n $n --fractions 6 --active-share 0.51 --repeat 3 --seed 1; done ;;
     window)        # the boundary window's effect: d_max/L limit on Fuller3 (N = 50 000) and the wide mixture (N = 20 000)
@@ -34,5 +35,10 @@ for s in $sections; do
       for lim in 0.25 0.4; do
         run "wide-window$lim" estimate examples/concrete_wide.toml --n 20000 --active-share 0.5 --dmax-over-l $lim --seed 1
       done ;;
+    wide_ratio)    # the window ratio ρ set by hand on the wide mixture (N = 20 000 and 50 000)
+      for rho in ${RHOS:-5 10}; do
+        run "wide-20k-rho$rho" estimate examples/concrete_wide.toml --n 20000 --active-share 0.5 --boundary-ratio $rho --seed 1
+      done
+      run "wide-50k-rho10" estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --boundary-ratio 10 --seed 1 ;;
   esac
 done
