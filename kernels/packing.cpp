@@ -121,7 +121,7 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
     volume += 4.0 / 3.0 * std::numbers::pi * s.radius[k] * s.radius[k] * s.radius[k];
   }
   std::vector<GridLevel> levels = make_levels(s.radius);
-  double d_mean = 0.0, d_var = 0.0;  // Welford
+  double d_mean = 0.0, d_var = 0.0;  // std(d)/mean(d) by Welford's update, for the annealing switch
   for (std::size_t k = 0; k < n; ++k) {
     const double d = 2.0 * s.radius[k], step = d - d_mean;
     d_mean += step / static_cast<double>(k + 1);
@@ -214,6 +214,7 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
   enum class Phase { grow, settle, hold };
   Phase phase = Phase::grow;
   const double tol = options.max_relative_overlap;
+  // Annealed (mixed sizes): grow at larger overlaps and deflate slowly (PackingOptions::anneal).
   double delta_star = std::max(anneal ? options.anneal_overlap : options.compression_overlap, 2 * tol);
   const double rate = options.compression_step;
   const long window = 200;
