@@ -448,7 +448,7 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping (default 0.4; lowered to the smallest local density packed so far)");
   cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing (default 1e-4)");
   cmd->add_option("--device", args->device, "cpu, gpu or auto (default cpu)");
-  cmd->add_option("--anneal", args->anneal, anneal_help)->check(CLI::IsMember({"auto", "on", "off"}));
+  add_anneal_option(cmd, args->anneal);
   cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate");
   cmd->add_flag("--quiet", args->quiet, "no setup table or progress lines");
   cmd->callback([args] { run_estimate(*args); });

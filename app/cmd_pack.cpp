@@ -178,8 +178,7 @@ void add_pack_command(CLI::App& app) {
   cmd->add_option("--target", args->target, "stop at the first valid state with this packing density")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--initial-density", args->initial_density, "packing density of the random start that is quenched (default 0.70)")
       ->check(CLI::Range(0.3, 1.5));
-  cmd->add_option("--anneal", args->anneal, anneal_help)
-      ->check(CLI::IsMember({"auto", "on", "off"}));
+  add_anneal_option(cmd, args->anneal);
   cmd->add_option("--device", args->device, "where the kernels run: cpu | gpu | auto (default cpu)")
       ->check(CLI::IsMember({"cpu", "gpu", "auto"}));
   cmd->add_flag("--quiet", args->quiet, "print nothing but errors and warnings");

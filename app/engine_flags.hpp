@@ -1,5 +1,7 @@
 #pragma once
 // Engine settings that `pack` and `estimate` both take on the command line.
+#include <CLI/CLI.hpp>
+
 #include <stdexcept>
 #include <string>
 
@@ -21,7 +23,13 @@ inline kernels::Anneal parse_anneal(const std::string& a) {
   throw std::invalid_argument("--anneal " + a + ": use auto, on or off");
 }
 
-inline constexpr const char* anneal_help =
-    "annealed settle (slow deflation from larger overlaps, for spheres of several sizes): auto (on when std(d)/mean(d) >= 0.05) | on | off (default auto)";
+// --anneal auto|on|off, the same on every command that packs (read with parse_anneal).
+inline CLI::Option* add_anneal_option(CLI::App* cmd, std::string& value) {
+  return cmd
+      ->add_option("--anneal", value,
+                   "annealed settle (slow deflation from larger overlaps, for spheres of several sizes): auto (on when "
+                   "std(d)/mean(d) >= 0.05) | on | off (default auto)")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
+}
 
 }  // namespace resos::app
