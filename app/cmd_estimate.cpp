@@ -66,7 +66,8 @@ struct EstimateArgs : SetupArgs {
   double skip_bound = default_skip_bound;
   double overlap = 1e-4;
   std::string device = "cpu";
-  std::string anneal = "auto";
+  std::string anneal = "off";
+  std::string contact_law = "weighted";
   std::string compare;
   bool quiet = false;
 };
@@ -118,7 +119,7 @@ void add_setup_options(CLI::App* cmd, SetupArgs& a) {
   cmd->add_option("--boundaries", a.boundaries, "user fraction boundaries t_1,…,t_{m−1} (diameters in the mixture's unit)");
   cmd->add_flag("--fraction-per-class", a.fraction_per_class, "one fraction per class of the PSD");
   cmd->add_flag("--equal-weight", a.equal_weight, "equal-weight fractions t_i = F⁻¹(i/m) (needs --fractions)");
-  cmd->add_option("--dmax-over-l", a.dmax_over_l, "limit of the expected d_max/L that sets each boundary window (default 0.25)");
+  cmd->add_option("--dmax-over-l", a.dmax_over_l, "limit of the expected d_max/L that sets each boundary window (default 0.4)");
   cmd->add_option("--boundary-ratio", a.boundary_ratio, "boundary window ρ for every fraction, ≥ 1, or inf for (t_{i−1}, T] (overrides the limit)");
   cmd->add_option("--density-guess", a.density_guess, "packing density assumed to estimate L before packing (default 0.74)");
   cmd->add_flag("--no-boundary", a.no_boundary, "pack the active spheres only (naive hierarchical estimate)");
@@ -292,6 +293,7 @@ void run_estimate(const EstimateArgs& a) {
   o.packing.max_relative_overlap = a.overlap;
   o.packing.device = parse_device(a.device);
   o.packing.anneal = parse_anneal(a.anneal);
+  o.packing.contact_law = parse_contact_law(a.contact_law);
   o.resume_dir = a.resume;
 
   if (!a.quiet) {
@@ -416,6 +418,7 @@ void run_estimate(const EstimateArgs& a) {
                    {"overlap", a.overlap},
                    {"device", a.device},
                    {"anneal", a.anneal},
+                   {"contact_law", a.contact_law},
                    {"resume", a.resume},
                    {"snapshots", a.snapshots}};
     j["distribution"] = {{"diameter", psd.diameter}, {"probability", psd.probability}};
@@ -449,6 +452,7 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing (default 1e-4)");
   cmd->add_option("--device", args->device, "cpu, gpu or auto (default cpu)");
   add_anneal_option(cmd, args->anneal);
+  add_contact_law_option(cmd, args->contact_law);
   cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate");
   cmd->add_flag("--quiet", args->quiet, "no setup table or progress lines");
   cmd->callback([args] { run_estimate(*args); });

@@ -37,7 +37,8 @@ struct PackArgs {
   std::optional<double> density_tolerance, target, initial_density;
   std::string accuracy = "standard";
   std::string device = "cpu";
-  std::string anneal = "auto";
+  std::string anneal = "off";
+  std::string contact_law = "weighted";
 };
 
 // ξ's offset u in (0, 1] of the systematic sample, from the seed.
@@ -64,6 +65,7 @@ void run_pack(const PackArgs& a) {
   if (a.initial_density) opt.initial_density = *a.initial_density;
   opt.device = parse_device(a.device);
   opt.anneal = parse_anneal(a.anneal);
+  opt.contact_law = parse_contact_law(a.contact_law);
   ProgressLine line(a.quiet);
   if (line.enabled()) opt.progress = [&](const kernels::PackingProgress& p) { line.show("pack: ", p); };
   const kernels::Packing p = kernels::pack(d, opt);
@@ -147,6 +149,7 @@ void run_pack(const PackArgs& a) {
                     {"initial_density", opt.initial_density},
                     {"max_kicks", opt.max_kicks},
                     {"anneal", a.anneal},
+                    {"contact_law", a.contact_law},
                     {"anneal_overlap", opt.anneal_overlap},
                     {"anneal_decay", opt.anneal_decay},
                     {"anneal_floor", opt.anneal_floor}};
@@ -179,6 +182,7 @@ void add_pack_command(CLI::App& app) {
   cmd->add_option("--initial-density", args->initial_density, "packing density of the random start that is quenched (default 0.70)")
       ->check(CLI::Range(0.3, 1.5));
   add_anneal_option(cmd, args->anneal);
+  add_contact_law_option(cmd, args->contact_law);
   cmd->add_option("--device", args->device, "where the kernels run: cpu | gpu | auto (default cpu)")
       ->check(CLI::IsMember({"cpu", "gpu", "auto"}));
   cmd->add_flag("--quiet", args->quiet, "print nothing but errors and warnings");

@@ -114,6 +114,7 @@ int main(int argc, char** argv) {
     else if (k == "--rate") opt.compression_step = std::stod(v);
     else if (k == "--quench") opt.quench_steps = std::stol(v);
     else if (k == "--anneal") opt.anneal = v == "on" ? resos::kernels::Anneal::on : v == "off" ? resos::kernels::Anneal::off : resos::kernels::Anneal::automatic;
+    else if (k == "--law") opt.contact_law = v == "plain" ? resos::kernels::ContactLaw::plain : resos::kernels::ContactLaw::weighted;
     else if (k == "--anneal-overlap") opt.anneal_overlap = std::stod(v);
     else if (k == "--anneal-decay") opt.anneal_decay = std::stod(v);
     else if (k == "--anneal-floor") opt.anneal_floor = std::stod(v);
@@ -134,11 +135,11 @@ int main(int argc, char** argv) {
     for (double x : d) { dmin = std::min(dmin, x); dmax = std::max(dmax, x); }
     std::printf("{\"dist\":\"%s\",\"n\":%zu,\"seed\":%llu,\"threads\":%d,\"phi\":%.6f,\"upper\":%.6f,\"overlap\":%.3g,"
                 "\"seconds\":%.3f,\"steps\":%ld,\"rebuilds\":%ld,\"levels\":%d,\"size_ratio\":%.1f,\"dmax_over_L\":%.4f,"
-                "\"us_per_sphere_step\":%.4f,\"pairs_per_sphere\":%.2f,\"annealed\":%s}\n",
+                "\"us_per_sphere_step\":%.4f,\"pairs_per_sphere\":%.2f,\"annealed\":%s,\"contact_law\":\"%s\"}\n",
                 dist.c_str(), n, static_cast<unsigned long long>(opt.seed), p.threads, p.packing_density, p.upper_bound,
                 p.max_relative_overlap, p.seconds, p.steps, p.neighbour_rebuilds, p.grid_levels, dmax / dmin,
                 dmax / p.box_length, 1e6 * p.seconds / (static_cast<double>(p.steps) * static_cast<double>(n)), p.pairs_per_sphere,
-                p.annealed ? "true" : "false");
+                p.annealed ? "true" : "false", resos::kernels::contact_law_name(opt.contact_law));
     if (std::getenv("RESOS_CONTACTS")) {
       const double L = p.box_length, tol = 1e-3;
       std::vector<int> z(n, 0);

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Engine benchmarks of the foundation issue; writes bench/results/engine-*.jsonl.
 # Usage: bash bench/run_engine_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: accuracy polydisperse ratios speed large kernel settings (default: all)
+# sections: accuracy polydisperse law ratios speed large kernel settings (default: all)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
-sections=${*:-accuracy polydisperse ratios speed large kernel settings}
+sections=${*:-accuracy polydisperse law ratios speed large kernel settings}
 out=bench/results; mkdir -p "$out"
 engine=$build/bench/bench_engine; resos=$build/app/resos; kernels=$build/bench/bench_kernels
 stamp() { echo "# $(date -u +%FT%TZ) load $(cut -d' ' -f1-3 /proc/loadavg) $(nproc) cores" ; }
@@ -32,6 +32,11 @@ for s in $sections; do
       # the annealed settle on and off: log-normal 0.3 and the Fuller1 glass-bead PSD (4 sizes by volume)
       for seed in 1 2 3; do for d in lognormal:0.3 classes:0.444/37.95,0.940/18.06,1.552/16.13,2.963/27.86; do
         for a in on off; do timed "$f" "$engine" --n 10000 --dist $d --seed $seed --anneal $a; done; done; done ;;
+    law)           # the contact law: weighted (default) against DESIGN §9's plain law, standard protocol
+      for seed in 1 2 3; do for d in lognormal:0.3 numpow:100:1 classes:0.444/37.95,0.940/18.06,1.552/16.13,2.963/27.86 classes:1/38.86,6.4/61.14; do
+        for l in weighted plain; do timed "$f" "$engine" --n 10000 --dist $d --seed $seed --law $l; done; done; done
+      for l in weighted plain; do  # Fuller3's six bead sizes (size ratio 23)
+        timed "$f" "$engine" --n 50000 --dist classes:0.444/20.56,0.940/9.78,1.552/8.74,2.963/15.09,6.003/23.18,10.022/22.66 --seed 1 --law $l; done ;;
     ratios)        # time per sphere per step at size ratio 1, 10, 100, 1000 (number ∝ 1/d), same N
       for r in 1 10 100 1000; do
         d=numpow:$r:1; [ $r = 1 ] && d=mono
@@ -51,10 +56,10 @@ for s in $sections; do
         timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 0
         timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 2e-3 --dphi 5e-4
         timed "$f" "$engine" --n $n --dist mono --seed 1 --refine 1e-3 --dphi 1e-4 --quench 3000 --budget 4000 --anneal-decay 0.9998
-        timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 0 --anneal off
         timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 0
         timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 2e-3 --dphi 5e-4
-        timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 1e-3 --dphi 1e-4 --quench 3000 --budget 4000 --anneal-decay 0.9998
+        timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 1e-3 --dphi 1e-4 --quench 3000 --budget 4000
+        timed "$f" "$engine" --n $n --dist lognormal:0.3 --seed 1 --refine 2e-3 --dphi 5e-4 --anneal on
       done ;;
   esac
 done

@@ -121,7 +121,7 @@ RelaxResult FireMinimiser::relax(SphereState& s, std::vector<GridLevel>& levels,
     const double* fx = forces.fx().data();
     const double* fy = forces.fy().data();
     const double* fz = forces.fz().data();
-    // a_i = F_i / m_i with m_i the contact stiffness Σ 2/σ² (Jacobi); no contact, no push.
+    // a_i = F_i / m_i with m_i the contact stiffness Σ 2w/σ² (Jacobi); no contact, no push.
     const double* km = forces.stiffness().data();
     // Pass 1: P = a·v, |v|², |a|², |F|².
     double P = 0, vv = 0, aa = 0, ff = 0;

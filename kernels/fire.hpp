@@ -1,7 +1,7 @@
 #pragma once
 // FIRE 2.0 minimiser (Bitzek et al. 2006; Guénolé et al. 2020, semi-implicit Euler variant) of
 // the overlap energy, preconditioned per sphere: a_i = F_i / m_i with m_i the diagonal
-// stiffness Σ_contacts 2/σ_ij² (Jacobi), so a small sphere in a crowd, a small sphere caught in
+// stiffness Σ_contacts 2w_ij/σ_ij² (Jacobi), so a small sphere in a crowd, a small sphere caught in
 // a large one and a large sphere with thousands of small contacts relax at the same pace. Stops at the first valid state
 // (max relative overlap ≤ tolerance) or when the state is jammed: forces balanced,
 // |ΣF| ≪ |pair forces|, with overlaps left.

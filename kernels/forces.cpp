@@ -32,6 +32,7 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
   const auto& split = list.split();
   const std::int32_t* nb = list.neighbours();
   const double scale = s.scale;
+  const double inv_rc3 = inverse_cube(s.contact_radius);
   const double* x = s.x.data();
   const double* y = s.y.data();
   const double* z = s.z.data();
@@ -74,8 +75,8 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
 #pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(px, py, pz, pk : 64)
       for (std::size_t k = 0; k < m; ++k) {
         const std::size_t i = static_cast<std::size_t>(bi[k]), j = static_cast<std::size_t>(bj[k]);
-        const PairForce q = overlap_pair(x[i] - x[j], y[i] - y[j], z[i] - z[j], scale * (rad[i] + rad[j]));
-        energy += q.delta * q.delta;
+        const PairForce q = overlap_pair(x[i] - x[j], y[i] - y[j], z[i] - z[j], scale * (rad[i] + rad[j]), pair_weight(rad[i], rad[j], inv_rc3));
+        energy += q.energy;
         max_overlap = std::max(max_overlap, q.delta);
         force2 += q.f * q.f;
         px[k] = q.fx;

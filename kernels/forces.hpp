@@ -12,34 +12,53 @@
 namespace resos::kernels {
 
 struct ForceSums {
-  double energy = 0;          // U = Σ_pairs (1 − r/σ)²
+  double energy = 0;          // U = Σ_pairs w_ij (1 − r/σ)²
   double max_overlap = 0;     // max_pairs (1 − r/σ)
   double pair_force2 = 0;     // Σ_pairs |f_ij|², scale of the forces for the jamming test
 };
 
 // The overlap law of one pair (i, j) (DESIGN §9), from d = x_i − x_j wrapped to the minimum
-// image and σ = R_i + R_j: with δ = max(0, 1 − r/σ) the relative overlap, U_ij = δ²,
-// F_i = 2δ/(σ r)·d = −F_j, and the pair's contact stiffness 2/σ². Written once for the CPU and
-// device kernels. (An overlap measured on the smaller sphere, h/(2 min R), was tried: it made
-// small spheres wedged between large ones so stiff that they held the large ones apart — a
-// log-uniform PSD of size ratio 100 jammed at 0.60 against 0.66 with this law; see
-// docs/engine.md.)
+// image and σ = R_i + R_j: with δ = max(0, 1 − r/σ) the relative overlap and w_ij the pair's
+// weight, U_ij = w_ij·δ², F_i = 2·w_ij·δ/(σ r)·d = −F_j, and the contact stiffness 2·w_ij/σ².
+// Written once for the CPU and device kernels.
 struct PairForce {
   double fx, fy, fz;  // force on i
-  double stiffness;   // 2/σ² in contact, else 0
+  double stiffness;   // 2w/σ² in contact, else 0
   double delta;       // relative overlap δ = 1 − r/σ (0 if apart)
-  double f;           // |F| = 2δ/σ
+  double f;           // |F| = 2wδ/σ
+  double energy;      // U_ij = w·δ²
 };
 
-inline PairForce overlap_pair(double dx, double dy, double dz, double sigma) {
+inline PairForce overlap_pair(double dx, double dy, double dz, double sigma, double weight = 1.0) {
   dx -= std::floor(dx + 0.5);  // minimum image in the unit cube
   dy -= std::floor(dy + 0.5);
   dz -= std::floor(dz + 0.5);
   const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
   const double delta = std::max(0.0, sigma - r) / sigma;
-  const double f = 2.0 * delta / sigma;
+  const double f = 2.0 * weight * delta / sigma;
   const double c = r > 0.0 ? f / r : 0.0;
-  return {c * dx, c * dy, c * dz, delta > 0.0 ? 2.0 / (sigma * sigma) : 0.0, delta, f};
+  return {c * dx, c * dy, c * dz, delta > 0.0 ? 2.0 * weight / (sigma * sigma) : 0.0, delta, f, weight * delta * delta};
+}
+
+// The pair weight w_ij = R*_ij·σ_ij² / (2 r_c³), R* = r_i r_j/(r_i + r_j) the pair's effective
+// radius and r_c the reference radius (SphereState::contact_radius): a harmonic contact whose
+// stiffness grows with the effective radius, |F| = 2w δ/σ ∝ R*·h for an overlap depth h.
+// Under a pressure p a sphere of radius r carries forces ∝ p r², so every pair deforms by about
+// the same relative amount, h/R* ∝ p, whatever its size: the growth control, which watches the
+// largest δ, then sees the whole packing. With the plain law (w = 1, F ∝ h/σ²) large spheres
+// are the softest and a pair of the largest is squeezed together by the small spheres around
+// it (δ ∝ σ³ at equal pressure): a six-class glass-bead PSD of size ratio 23 stalled at
+// φ = 0.53 with one such pair at the overlap bound and 99 % of the pairs far below it, and now
+// jams at 0.81. Equal spheres of radius r_c have w = 1, so monodisperse packings are unchanged.
+// (An overlap measured on the smaller sphere, h/(2 min R), made small spheres wedged between
+// large ones the stiffest and jammed a ratio-100 PSD at 0.60; docs/engine.md.)
+// inv_contact_radius3 = 1/r_c³, or 0 for the plain law (w = 1).
+inline double pair_weight(double ri, double rj, double inv_contact_radius3) {
+  return inv_contact_radius3 > 0.0 ? 0.5 * ri * rj * (ri + rj) * inv_contact_radius3 : 1.0;
+}
+
+inline double inverse_cube(double contact_radius) {
+  return contact_radius > 0.0 ? 1.0 / (contact_radius * contact_radius * contact_radius) : 0.0;
 }
 
 class ForceField {
@@ -49,7 +68,7 @@ class ForceField {
   const std::vector<double>& fx() const { return fx_; }
   const std::vector<double>& fy() const { return fy_; }
   const std::vector<double>& fz() const { return fz_; }
-  // Σ_contacts 2/σ_ij²: the diagonal of the overlap energy's Hessian, FIRE's preconditioner.
+  // Σ_contacts 2w_ij/σ_ij²: the diagonal of the overlap energy's Hessian, FIRE's preconditioner.
   const std::vector<double>& stiffness() const { return km_; }
 
  private:

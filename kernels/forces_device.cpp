@@ -73,6 +73,7 @@ void DeviceForceField::upload_list(const NeighbourList& list) {
 ForceSums DeviceForceField::compute(const SphereState& s) {
   const std::size_t n = n_;
   const double scale = s.scale;
+  const double inv_rc3 = inverse_cube(s.contact_radius);
   const double *x = s.x.data(), *y = s.y.data(), *z = s.z.data(), *rad = s.radius.data();
   double *fx = fx_.data(), *fy = fy_.data(), *fz = fz_.data(), *km = km_.data();
   const std::int32_t *own = owner_, *nb = neighbour_;
@@ -87,10 +88,10 @@ ForceSums DeviceForceField::compute(const SphereState& s) {
       const std::size_t k = static_cast<std::size_t>(pair_of[e]);
       const std::size_t a = static_cast<std::size_t>(own[k]), b = static_cast<std::size_t>(nb[k]);
       // The pair as the CPU kernel sees it, d = x_a − x_b, so that F comes out bit for bit.
-      const PairForce q = overlap_pair(x[a] - x[b], y[a] - y[b], z[a] - z[b], scale * (rad[a] + rad[b]));
+      const PairForce q = overlap_pair(x[a] - x[b], y[a] - y[b], z[a] - z[b], scale * (rad[a] + rad[b]), pair_weight(rad[a], rad[b], inv_rc3));
       if (a == i) {
         gx += q.fx; gy += q.fy; gz += q.fz;
-        energy += q.delta * q.delta;
+        energy += q.energy;
         force2 += q.f * q.f;
       } else {
         gx -= q.fx; gy -= q.fy; gz -= q.fz;

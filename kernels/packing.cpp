@@ -120,6 +120,8 @@ Packing pack(std::span<const double> diameters, const PackingOptions& options) {
     s.id[k] = static_cast<std::int32_t>(by_size[k]);
     volume += 4.0 / 3.0 * std::numbers::pi * s.radius[k] * s.radius[k] * s.radius[k];
   }
+  // Weighted law: weights ≤ 1, and 1 between equal spheres (forces.hpp).
+  s.contact_radius = options.contact_law == ContactLaw::weighted ? s.radius[n - 1] : 0.0;
   std::vector<GridLevel> levels = make_levels(s.radius);
   double d_mean = 0.0, d_var = 0.0;  // std(d)/mean(d) by Welford's update, for the annealing switch
   for (std::size_t k = 0; k < n; ++k) {

@@ -24,6 +24,11 @@ struct SampleError : std::invalid_argument {
 
 enum class Device { cpu, gpu, automatic };
 
+// Contact law of the overlap energy (forces.hpp): weighted by the pair's effective radius
+// (the default), or DESIGN §9's plain U = Σ δ², kept for comparison.
+enum class ContactLaw { weighted, plain };
+inline const char* contact_law_name(ContactLaw law) { return law == ContactLaw::plain ? "plain" : "weighted"; }
+
 // Annealed settle for broad samples (see PackingOptions::anneal).
 enum class Anneal { automatic, on, off };
 
@@ -48,12 +53,14 @@ struct PackingOptions {
   double refine_step = 2e-3;            // relative φ step of the refinement after the growth stage
   long refine_budget = 2000;            // minimiser steps of one refinement trial before it counts as jammed
   // Annealed settle: growth holds the largest overlap near anneal_overlap, and the settle lowers
-  // that bound by anneal_decay per step (down to anneal_floor, then by 1 % per step). Spheres of
-  // several sizes need the slow deflation to rearrange: fines are squeezed into the voids of the
-  // coarse ones while overlaps still let them pass (a Fuller glass-bead mixture jams at 0.697
-  // instead of 0.672). A monodisperse sample gains nothing but time. automatic: on when the
-  // diameters' relative standard deviation is at least anneal_polydispersity.
-  Anneal anneal = Anneal::automatic;
+  // that bound by anneal_decay per step (down to anneal_floor, then by 1 % per step): a slow
+  // deflation in which fines are squeezed into the voids of the coarse spheres while overlaps
+  // still let them pass. Off by default: with the weighted contact law it adds 0.1–0.2 % to
+  // smooth PSDs and ~1 point to multi-modal glass-bead PSDs at 1.5–2× the steps, and the RESOS
+  // estimates of the glass mixtures move away from the measured densities (docs/engine.md).
+  // automatic: on when the diameters' relative standard deviation is ≥ anneal_polydispersity.
+  ContactLaw contact_law = ContactLaw::weighted;
+  Anneal anneal = Anneal::off;
   double anneal_polydispersity = 0.05;
   double anneal_overlap = 5e-2;
   double anneal_decay = 0.9995;

@@ -22,7 +22,7 @@ namespace {
 using json = nlohmann::json;
 using clock_type = std::chrono::steady_clock;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-constexpr int resume_format = 1;
+constexpr int resume_format = 2;  // 2: the weighted contact law (older records packed with the plain law)
 
 const char* anneal_name(kernels::Anneal a) {
   return a == kernels::Anneal::on ? "on" : a == kernels::Anneal::off ? "off" : "auto";
@@ -233,6 +233,7 @@ json resume_inputs(const NumberDistribution& psd, const Setup& setup, const Esti
             {"refine_budget", k.refine_budget},
             {"jam_ratio", k.jam_ratio},
             {"max_steps", k.max_steps},
+            {"contact_law", kernels::contact_law_name(k.contact_law)},
             {"anneal", anneal_name(k.anneal)},
             {"anneal_polydispersity", k.anneal_polydispersity},
             {"anneal_overlap", k.anneal_overlap},
@@ -540,6 +541,7 @@ json to_json(const EstimateResult& r) {
             {"initial_density", k.initial_density},
             {"compression_step", k.compression_step},
             {"max_steps", k.max_steps},
+            {"contact_law", kernels::contact_law_name(k.contact_law)},
             {"anneal", anneal_name(k.anneal)},
             {"threads", k.threads},
             {"device", k.device == kernels::Device::cpu ? "cpu" : k.device == kernels::Device::gpu ? "gpu" : "auto"}}},

@@ -29,15 +29,13 @@ inline constexpr double default_active_share = 0.5;
 // random packings of the size ranges a window holds stay below ~0.74; overestimating φ only
 // overestimates d_max/L (by (φ_guess/φ)^{1/3}: +5 % at φ = 0.64).
 inline constexpr double default_density_guess = 0.74;
-// Largest expected d_max/L of a sample (DESIGN §5; the minimum image needs d_max < L/2).
-// DESIGN suggests 0.4; from about 0.25 on the few largest boundary spheres jam as a rigid frame
-// with their own periodic images and leave the active spheres loose (Fuller3, N = 50 000:
-// fraction 1 with the 6 mm spheres at expected d_max/L = 0.252 has local density 0.29 and
-// Φ = 0.660; without them 0.43 and Φ = 0.785 against 0.790 measured). 0.25 is the engine's own
-// finite-size warning threshold and the best of 0.2/0.25/0.3/0.4 on every case measured
-// (bench/README.md): 0.2 also drops the 2.963 mm class of Fuller3 at N = 20 000 (+5 points).
-// The margin is thin (0.252 against 0.25): the window table is the thing to check.
-inline constexpr double default_dmax_over_l_limit = 0.25;
+// Largest expected d_max/L of a sample (DESIGN §5's 0.4; the minimum image needs d_max < L/2).
+// The wider the window, the more of the coarse spheres' walls the active spheres feel and the
+// lower (closer to the measured densities) the estimate: Fuller1 / 2 / 3 at N = 50 000 lie
+// +0.6 / +3.3 / +3.6 points above the measurements at 0.25, +0.6 / +1.7 / +2.3 at 0.4 and
+// +0.6 / +1.7 / +1.4 at 0.45 (one repetition each; bench/README.md). (0.25 was the default while the plain contact law jammed samples with a
+// few large boundary spheres as a loose frame; the weighted law packs them, docs/engine.md.)
+inline constexpr double default_dmax_over_l_limit = 0.4;
 
 struct SetupOptions {
   std::size_t n = 50000;                      // N, spheres per packing

@@ -381,7 +381,7 @@ TEST_CASE("cli: with no m, K/N or β given, a single sample that cannot fit the 
   const json s = read_json(dir / "setup.json").at("setup");
   CHECK(s.at("fractions_effective").get<int>() >= 2);
   for (const auto& f : s.at("fraction"))
-    if (!f.at("empty").get<bool>()) CHECK(f.at("expected_dmax_over_l").get<double>() <= 0.25 + 1e-12);
+    if (!f.at("empty").get<bool>()) CHECK(f.at("expected_dmax_over_l").get<double>() <= 0.4 + 1e-12);
   // Given explicitly, m = 1 stays m = 1 (and says the sample is over the limit).
   REQUIRE(run(bin + " setup " + mix + " --n 20000 --fractions 1", out) == 0);
   CHECK(out.find("above the limit") != std::string::npos);

@@ -22,15 +22,17 @@ using resos_test::scale_for;
 namespace {
 
 
-// U = Σ_pairs (1 − r/σ)² over all pairs in contact, by brute force (DESIGN §9).
+// U = Σ_pairs w_ij (1 − r/σ)² over all pairs in contact, by brute force (DESIGN §9), with
+// w_ij = 1 (plain law, contact_radius 0) or R*·σ²/(2 r_c³), R* = r_i r_j/(r_i + r_j).
 struct Brute {
   double energy = 0, max_overlap = 0, pair_force2 = 0;
   long contacts = 0;
-  std::vector<double> stiffness;  // Σ_contacts 2/σ_ij² per sphere
+  std::vector<double> stiffness;  // Σ_contacts 2w/σ_ij² per sphere
 };
 Brute brute_energy(const SphereState& s) {
   Brute b;
   b.stiffness.assign(s.size(), 0.0);
+  const double rc = s.contact_radius;
   for (std::size_t i = 0; i < s.size(); ++i)
     for (std::size_t j = i + 1; j < s.size(); ++j) {
       const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
@@ -38,12 +40,14 @@ Brute brute_energy(const SphereState& s) {
       const double width = sigma;  // DESIGN §9: δ = 1 − r/σ
       const double delta = (sigma - std::sqrt(dx * dx + dy * dy + dz * dz)) / width;
       if (delta <= 0) continue;
-      b.energy += delta * delta;
+      const double ri = s.radius[i], rj = s.radius[j];
+      const double w = rc > 0 ? (ri * rj / (ri + rj)) * (ri + rj) * (ri + rj) / (2 * rc * rc * rc) : 1.0;
+      b.energy += w * delta * delta;
       b.max_overlap = std::max(b.max_overlap, delta);
-      b.pair_force2 += (2 * delta / width) * (2 * delta / width);
+      b.pair_force2 += (2 * w * delta / width) * (2 * w * delta / width);
       ++b.contacts;
-      b.stiffness[i] += 2 / (width * width);
-      b.stiffness[j] += 2 / (width * width);
+      b.stiffness[i] += 2 * w / (width * width);
+      b.stiffness[j] += 2 * w / (width * width);
     }
   return b;
 }
@@ -95,18 +99,22 @@ void check_finite_differences(Setup& w, const std::vector<std::size_t>& spheres,
 }  // namespace
 
 TEST_CASE("forces: energy, max overlap and force scale equal brute force over all pairs") {
+  for (double rc : {0.0, 1.0, 0.37})
   for (double phi : {0.3, 0.7, 1.2}) {
+    CAPTURE(rc);
     CAPTURE(phi);
     std::vector<double> r(800);
     for (std::size_t k = 0; k < r.size(); ++k) r[k] = k % 4 == 0 ? 1.0 : 0.3 + 0.1 * static_cast<double>(k % 7);
-    Setup w(random_state_at(r, phi, 101));
+    SphereState state = random_state_at(r, phi, 101);
+    state.contact_radius = rc;
+    Setup w(std::move(state));
     const ForceSums sums = w.forces.compute(w.s, w.list, 1);
     const Brute b = brute_energy(w.s);
     REQUIRE(b.energy > 0);
     CHECK(sums.energy == doctest::Approx(b.energy).epsilon(1e-12));
     CHECK(sums.max_overlap == doctest::Approx(b.max_overlap).epsilon(1e-12));
     CHECK(sums.pair_force2 == doctest::Approx(b.pair_force2).epsilon(1e-12));
-    // FIRE's preconditioner: the contact stiffness Σ_contacts 2/σ_ij² of each sphere.
+    // FIRE's preconditioner: the contact stiffness Σ_contacts 2w/σ_ij² of each sphere.
     REQUIRE(w.forces.stiffness().size() == w.s.size());
     long wrong = 0;
     for (std::size_t i = 0; i < w.s.size(); ++i)
@@ -148,6 +156,9 @@ TEST_CASE("forces: F = −∇U by finite differences, monodisperse and size rati
       if (w.list.count(i) > 0) pick.push_back(i);  // tiny ones in contact
     // Overlaps of tiny spheres have σ ~ 1e-4: steps of h = 1e-10 resolve them.
     check_finite_differences(w, pick, 1e-10);
+    // The weighted law (the engine's default), weights from 1 down to ~1e-9.
+    w.s.contact_radius = 1.0;
+    check_finite_differences(w, pick, 1e-10);
   }
 }
 
@@ -171,6 +182,31 @@ TEST_CASE("forces: a pair across the periodic boundary, exact values") {
   CHECK(w.forces.fx()[1] == doctest::Approx(-25.0).epsilon(1e-10));
   CHECK(w.forces.fy()[0] == 0.0);
   CHECK(w.forces.fz()[1] == 0.0);
+}
+
+TEST_CASE("forces: the weighted law on an unequal pair, exact values") {
+  SphereState s;
+  s.resize(2);
+  s.x = {0.5, 0.52};
+  s.y = {0.5, 0.5};
+  s.z = {0.5, 0.5};
+  s.radius = {0.01, 0.03};
+  s.id = {0, 1};
+  s.scale = 1.0;
+  s.contact_radius = 0.03;
+  Setup w(s);
+  REQUIRE(w.list.pairs() == 1);
+  const ForceSums sums = w.forces.compute(w.s, w.list, 1);
+  // R* = 0.01·0.03/0.04 = 0.0075, σ = 0.04: w = R*σ²/(2 r_c³) = 1.2e-5/5.4e-5 = 2/9; r = 0.02:
+  // δ = 0.5, U = wδ² = 1/18, |F| = 2wδ/σ = 50/9, pushing sphere 0 towards −x; stiffness 2w/σ².
+  CHECK(sums.energy == doctest::Approx(1.0 / 18.0).epsilon(1e-12));
+  CHECK(sums.max_overlap == doctest::Approx(0.5).epsilon(1e-12));
+  CHECK(w.forces.fx()[0] == doctest::Approx(-50.0 / 9.0).epsilon(1e-10));
+  CHECK(w.forces.fx()[1] == doctest::Approx(50.0 / 9.0).epsilon(1e-10));
+  CHECK(w.forces.stiffness()[0] == doctest::Approx(2.0 * (2.0 / 9.0) / (0.04 * 0.04)).epsilon(1e-12));
+  // Two spheres of the reference radius weigh 1: the plain law's values.
+  CHECK(pair_weight(0.03, 0.03, inverse_cube(0.03)) == doctest::Approx(1.0).epsilon(1e-15));
+  CHECK(pair_weight(0.01, 0.03, 0.0) == 1.0);
 }
 
 TEST_CASE("forces: coincident centres and deep overlaps give finite forces (no NaN)") {

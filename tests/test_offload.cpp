@@ -124,6 +124,7 @@ TEST_CASE("offload: device force kernel gives the CPU kernel's forces bit for bi
     volume += 4.0 / 3.0 * M_PI * r[i] * r[i] * r[i];
   }
   s.scale = std::cbrt(0.66 / volume);  // dense: many overlaps
+  s.contact_radius = *std::max_element(r.begin(), r.end());  // the engine's weighted law
   std::vector<GridLevel> levels = make_levels(s.radius);
   REQUIRE(levels.size() >= 3);
   NeighbourList list(0.2);

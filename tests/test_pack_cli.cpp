@@ -115,8 +115,9 @@ TEST_CASE("pack_cli: the JSON holds the contract keys, φ = sphere volume / L³,
   // The protocol's settings are recorded with the result.
   CHECK(j.at("options").at("initial_density").get<double>() == 0.70);
   CHECK(j.at("options").at("max_kicks").get<int>() == 8);
-  // Equal spheres: the automatic annealed settle stays off (std(d)/mean(d) = 0).
-  CHECK(j.at("options").at("anneal").get<std::string>() == "auto");
+  // No annealed settle by default; the weighted contact law.
+  CHECK(j.at("options").at("anneal").get<std::string>() == "off");
+  CHECK(j.at("options").at("contact_law").get<std::string>() == "weighted");
   CHECK_FALSE(j.at("annealed").get<bool>());
   CHECK(j.at("polydispersity").get<double>() == 0.0);
 
@@ -252,7 +253,7 @@ TEST_CASE("pack_cli: a missing file or a bad option value is a one-line error") 
     CHECK(lines(r.err) == 1);
     CHECK(r.err.find("resos: error:") == 0);
   }
-  for (const std::string bad : {" --n 1", " --overlap 0", " --accuracy sloppy", " --initial-density 0.1", " --anneal maybe"}) {
+  for (const std::string bad : {" --n 1", " --overlap 0", " --accuracy sloppy", " --initial-density 0.1", " --anneal maybe", " --contact-law soft"}) {
     CAPTURE(bad);
     const Run r = run(pack_command(example("monodisperse.toml"), outputs + bad), dir.path);
     CHECK(r.status != 0);
@@ -261,7 +262,7 @@ TEST_CASE("pack_cli: a missing file or a bad option value is a one-line error") 
   }
 }
 
-TEST_CASE("pack_cli: --anneal on|off is applied and recorded; auto anneals a mixture of sizes") {
+TEST_CASE("pack_cli: --anneal and --contact-law are applied and recorded; auto anneals a mixture of sizes") {
   TempDir dir("anneal");
   const fs::path mixture = write_mixture(dir.path, "two.toml", R"(name = "two sizes"
 unit = "mm"
@@ -281,9 +282,21 @@ psd = { type = "discrete", basis = "volume", diameters = [1.0, 2.0], shares = [4
     CHECK(j.at("polydispersity").get<double>() > 0.05);
     return std::make_pair(j.at("annealed").get<bool>(), j.at("options").at("anneal").get<std::string>());
   };
-  CHECK(annealed("") == std::make_pair(true, std::string("auto")));
-  CHECK(annealed(" --anneal off") == std::make_pair(false, std::string("off")));
+  CHECK(annealed("") == std::make_pair(false, std::string("off")));
+  CHECK(annealed(" --anneal auto") == std::make_pair(true, std::string("auto")));
   CHECK(annealed(" --anneal on") == std::make_pair(true, std::string("on")));
+  // The contact law changes the packing (not equal spheres), and is recorded.
+  auto density = [&](const std::string& extra) {
+    const Run r = run(pack_command(mixture.string(), base + extra + json_at), dir.path);
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const json j = read_json(dir.path / "out.json");
+    CHECK(j.at("max_relative_overlap").get<double>() <= 1e-4);
+    return std::make_pair(j.at("packing_density").get<double>(), j.at("options").at("contact_law").get<std::string>());
+  };
+  const auto weighted = density(""), plain = density(" --contact-law plain");
+  CHECK(weighted.second == "weighted");
+  CHECK(plain.second == "plain");
+  CHECK(weighted.first != plain.first);
 }
 
 #endif  // RESOS_BINARY

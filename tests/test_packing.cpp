@@ -421,21 +421,30 @@ TEST_CASE("packing: progress reports known stages and finite numbers") {
 }
 
 // A few large spheres among many small ones: 12 spheres d = 6.4 among 2000 of d = 1 (60 % of the
-// volume large). A binary mixture at size ratio 6.4 must pack denser than equal spheres (0.64).
-// (Without the refinement's kicks, force chains of large spheres in unstable balance stopped
-// the protocol at 0.57–0.66 depending on the build; with them 0.677.)
-TEST_CASE("packing: a bidisperse mixture (size ratio 6.4, 60 % large by volume) packs denser than equal spheres") {
+// volume large). A binary mixture at size ratio 6.4 must pack denser than equal spheres (0.64);
+// how much denser is set by the contact law. With the plain law (U = Σ δ²) a large pair is the
+// softest contact, the small spheres around squeeze it to the overlap bound and growth stops
+// early; the weighted law (pair stiffness ∝ effective radius) deforms all pairs alike.
+// Binary mixtures of size ratio ~6.5 and 60–70 % coarse jam at 0.75–0.80 (Furnas; Yerazunis
+// et al. 1965 measured 0.80 at ratio 7 with 70 % coarse, vibrated).
+TEST_CASE("packing: a bidisperse mixture (size ratio 6.4, 60 % large) packs denser than equal spheres, densest with the weighted law") {
   std::vector<double> d(2000, 1.0);
   d.insert(d.begin() + 1000, 12, 6.4);
   PackingOptions opt;
   opt.seed = 3;
   opt.threads = 1;
   apply_accuracy(opt, Accuracy::standard);
-  const Packing p = pack(d, opt);
-  check_valid(p, d);
-  // Equal spheres jam at 0.634–0.65 (DESIGN §12); this sample reaches 0.677 (native build).
-  CHECK(p.packing_density > 0.66);
-  CHECK(p.upper_bound > 0.66);
+  const Packing weighted = pack(d, opt);
+  opt.contact_law = ContactLaw::plain;
+  const Packing plain = pack(d, opt);
+  check_valid(weighted, d);
+  check_valid(plain, d);
+  // Native build: 0.767 weighted, 0.723 plain (a similar sample, bench_engine seed 3).
+  CHECK(plain.packing_density > 0.66);
+  CHECK(weighted.packing_density > plain.packing_density + 0.02);
+  CHECK(weighted.packing_density > 0.74);
+  CHECK(weighted.packing_density < 0.80);
+  CHECK(weighted.upper_bound > weighted.packing_density);
 }
 
 TEST_CASE("packing: the annealed settle packs a three-size mixture denser, and is chosen by polydispersity") {
@@ -446,6 +455,7 @@ TEST_CASE("packing: the annealed settle packs a three-size mixture denser, and i
   std::vector<double> d;
   for (int c = 0; c < 3; ++c) d.insert(d.end(), static_cast<std::size_t>(std::lround(3000 * w[c] / wt)), size[c]);
   PackingOptions opt = fast_options(2);
+  opt.anneal = Anneal::automatic;
   const Packing annealed = pack(d, opt);  // automatic: std(d)/mean(d) ≈ 0.3
   opt.anneal = Anneal::off;
   const Packing plain = pack(d, opt);
@@ -459,5 +469,7 @@ TEST_CASE("packing: the annealed settle packs a three-size mixture denser, and i
   CHECK(annealed.packing_density < 0.74);
   // Equal spheres: nothing to anneal, the plain protocol.
   const std::vector<double> mono(500, 1.0);
-  CHECK_FALSE(pack(mono, fast_options(2)).annealed);
+  PackingOptions mono_opt = fast_options(2);
+  mono_opt.anneal = Anneal::automatic;
+  CHECK_FALSE(pack(mono, mono_opt).annealed);
 }
