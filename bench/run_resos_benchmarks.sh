@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller fuller_naive wide fuller3_direct convergence window wide_ratio (default: fuller fuller_naive wide)
+# sections: fuller fuller3_045 fuller_naive wide fuller3_direct convergence window wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -17,6 +17,8 @@ for s in $sections; do
   case $s in
     fuller)        # the original study's setup: N = 50 000, 6 fractions, active share 0.51
       for m in fuller1 fuller2 fuller3; do run "$m" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-5} --seed 1; done ;;
+    fuller3_045)   # Fuller3 with the window limit 0.45: fraction 1 keeps the 10 mm beads (d_max/L 0.42), as in the original study
+      run fuller3-dmax045 estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l 0.45 --repeat ${REPEAT:-5} --seed 1 ;;
     fuller_naive)  # the same without boundary spheres (naive hierarchical estimate)
       for m in fuller1 fuller2 fuller3; do run "$m-naive" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-2} --seed 1 --no-boundary; done ;;
     wide)          # the wide concrete-like mixture, about 30 fractions
@@ -28,10 +30,10 @@ for s in $sections; do
       /usr/bin/time -f "wall %e s, user %U s, max rss %M kB" -a -o "$log" "$resos" pack examples/fuller3.toml --n $dn --accuracy ${DIRECT_ACCURACY:-standard} --quiet --json "$out/resos-fuller3-direct-$dn.json" >> "$log" 2>&1 ;;
     convergence)   # time against error: N and m on Fuller3
       for n in 10000 50000 200000; do run "fuller3-n$n" estimate examples/fuller3.toml --n $n --fractions 6 --active-share 0.51 --repeat 3 --seed 1; done ;;
-    window)        # the boundary window's effect: d_max/L limit on Fuller3 (N = 50 000) and the wide mixture (N = 20 000)
-      for lim in 0.2 0.25 0.3 0.4; do
-        run "fuller3-window$lim" estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l $lim --repeat ${REPEAT:-1} --seed 1
-      done
+    window)        # the boundary window's effect: d_max/L limit on Fuller2 and Fuller3 (N = 50 000) and the wide mixture (N = 20 000)
+      for lim in 0.25 0.3 0.4 0.45; do for m in fuller2 fuller3; do
+        run "$m-window$lim" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l $lim --repeat ${REPEAT:-1} --seed 1
+      done; done
       for lim in 0.25 0.4; do
         run "wide-window$lim" estimate examples/concrete_wide.toml --n 20000 --active-share 0.5 --dmax-over-l $lim --seed 1
       done ;;
