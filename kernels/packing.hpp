@@ -31,6 +31,7 @@ inline const char* contact_law_name(ContactLaw law) { return law == ContactLaw::
 
 // Annealed settle for broad samples (see PackingOptions::anneal).
 enum class Anneal { automatic, on, off };
+inline const char* anneal_name(Anneal a) { return a == Anneal::on ? "on" : a == Anneal::off ? "off" : "auto"; }
 
 struct PackingProgress {
   const char* stage;            // "relax", "compress", "bisect", "verify"

@@ -24,10 +24,6 @@ using clock_type = std::chrono::steady_clock;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 constexpr int resume_format = 2;  // 2: the weighted contact law (older records packed with the plain law)
 
-const char* anneal_name(kernels::Anneal a) {
-  return a == kernels::Anneal::on ? "on" : a == kernels::Anneal::off ? "off" : "auto";
-}
-
 double seconds_since(clock_type::time_point start) { return std::chrono::duration<double>(clock_type::now() - start).count(); }
 
 // Temporary file in the same folder, renamed into place: an interrupted run never leaves a
@@ -234,7 +230,7 @@ json resume_inputs(const NumberDistribution& psd, const Setup& setup, const Esti
             {"jam_ratio", k.jam_ratio},
             {"max_steps", k.max_steps},
             {"contact_law", kernels::contact_law_name(k.contact_law)},
-            {"anneal", anneal_name(k.anneal)},
+            {"anneal", kernels::anneal_name(k.anneal)},
             {"anneal_polydispersity", k.anneal_polydispersity},
             {"anneal_overlap", k.anneal_overlap},
             {"anneal_decay", k.anneal_decay},
@@ -542,7 +538,7 @@ json to_json(const EstimateResult& r) {
             {"compression_step", k.compression_step},
             {"max_steps", k.max_steps},
             {"contact_law", kernels::contact_law_name(k.contact_law)},
-            {"anneal", anneal_name(k.anneal)},
+            {"anneal", kernels::anneal_name(k.anneal)},
             {"threads", k.threads},
             {"device", k.device == kernels::Device::cpu ? "cpu" : k.device == kernels::Device::gpu ? "gpu" : "auto"}}},
           {"fingerprint", r.fingerprint},

@@ -33,8 +33,9 @@ inline constexpr double default_density_guess = 0.74;
 // The wider the window, the more of the coarse spheres' walls the active spheres feel and the
 // lower (closer to the measured densities) the estimate: Fuller1 / 2 / 3 at N = 50 000 lie
 // +0.6 / +3.3 / +3.6 points above the measurements at 0.25, +0.6 / +1.7 / +2.3 at 0.4 and
-// +0.6 / +1.7 / +1.4 at 0.45 (one repetition each; bench/README.md). (0.25 was the default while the plain contact law jammed samples with a
-// few large boundary spheres as a loose frame; the weighted law packs them, docs/engine.md.)
+// +0.6 / +1.7 / +1.4 at 0.45 (one repetition each; bench/README.md). (0.25 was the default
+// while the plain contact law jammed samples with a few large boundary spheres as a loose
+// frame; the weighted law packs them, docs/engine.md.)
 inline constexpr double default_dmax_over_l_limit = 0.4;
 
 struct SetupOptions {

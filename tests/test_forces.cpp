@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -50,6 +51,20 @@ Brute brute_energy(const SphereState& s) {
       b.stiffness[j] += 2 * w / (width * width);
     }
   return b;
+}
+
+// Two spheres at (x_k, y_k, z_k) with radii r_k, in the unit cube (scale 1).
+SphereState two_spheres(std::array<double, 2> x, std::array<double, 2> y, std::array<double, 2> z,
+                        std::array<double, 2> radius) {
+  SphereState s;
+  s.resize(2);
+  s.x = {x[0], x[1]};
+  s.y = {y[0], y[1]};
+  s.z = {z[0], z[1]};
+  s.radius = {radius[0], radius[1]};
+  s.id = {0, 1};
+  s.scale = 1.0;
+  return s;
 }
 
 struct Setup {
@@ -163,15 +178,7 @@ TEST_CASE("forces: F = −∇U by finite differences, monodisperse and size rati
 }
 
 TEST_CASE("forces: a pair across the periodic boundary, exact values") {
-  SphereState s;
-  s.resize(2);
-  s.x = {0.01, 0.99};
-  s.y = {0.5, 0.5};
-  s.z = {0.3, 0.3};
-  s.radius = {0.02, 0.02};
-  s.id = {0, 1};
-  s.scale = 1.0;
-  Setup w(s);
+  Setup w(two_spheres({0.01, 0.99}, {0.5, 0.5}, {0.3, 0.3}, {0.02, 0.02}));
   REQUIRE(w.list.pairs() == 1);
   const ForceSums sums = w.forces.compute(w.s, w.list, 1);
   // r = 0.02 through the face, σ = 0.04: δ = 0.5, U = 0.25, |F| = 2δ/σ = 25, pushing sphere 0
@@ -185,16 +192,9 @@ TEST_CASE("forces: a pair across the periodic boundary, exact values") {
 }
 
 TEST_CASE("forces: the weighted law on an unequal pair, exact values") {
-  SphereState s;
-  s.resize(2);
-  s.x = {0.5, 0.52};
-  s.y = {0.5, 0.5};
-  s.z = {0.5, 0.5};
-  s.radius = {0.01, 0.03};
-  s.id = {0, 1};
-  s.scale = 1.0;
+  SphereState s = two_spheres({0.5, 0.52}, {0.5, 0.5}, {0.5, 0.5}, {0.01, 0.03});
   s.contact_radius = 0.03;
-  Setup w(s);
+  Setup w(std::move(s));
   REQUIRE(w.list.pairs() == 1);
   const ForceSums sums = w.forces.compute(w.s, w.list, 1);
   // R* = 0.01·0.03/0.04 = 0.0075, σ = 0.04: w = R*σ²/(2 r_c³) = 1.2e-5/5.4e-5 = 2/9; r = 0.02:
