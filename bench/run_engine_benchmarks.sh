@@ -37,10 +37,11 @@ for s in $sections; do
         for l in weighted plain; do timed "$f" "$engine" --n 10000 --dist $d --seed $seed --law $l; done; done; done
       for l in weighted plain; do  # Fuller3's six bead sizes (size ratio 23)
         timed "$f" "$engine" --n 50000 --dist classes:0.444/20.56,0.940/9.78,1.552/8.74,2.963/15.09,6.003/23.18,10.022/22.66 --seed 1 --law $l; done ;;
-    ratios)        # time per sphere per step at size ratio 1, 10, 100, 1000 (number ∝ 1/d), same N
-      for r in 1 10 100 1000; do
+    ratios)        # time per sphere per step at size ratio 1, 10, 100, 1000 (number ∝ 1/d), same N;
+                   # three rounds, interleaved, so a slow minute of this shared machine hits all ratios
+      for round in 1 2 3; do for r in 1 10 100 1000; do
         d=numpow:$r:1; [ $r = 1 ] && d=mono
-        timed "$f" "$engine" --n 50000 --dist $d --seed 1 --refine 0; done ;;
+        timed "$f" "$engine" --n 50000 --dist $d --seed 1 --refine 0; done; done ;;
     speed)         # wall time of resos pack
       timed "$f" "$resos" pack examples/monodisperse.toml --n 10000 --quiet --json /tmp/resos-p.json
       timed "$f" "$resos" pack examples/monodisperse.toml --n 10000 --accuracy fast --quiet --json /tmp/resos-p.json

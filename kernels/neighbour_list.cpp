@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "kernels/parallel.hpp"
 
@@ -31,6 +32,11 @@ std::vector<GridLevel> make_levels(const std::vector<double>& sorted_radius) {
 }
 
 namespace {
+
+// Extra list entries per sphere that a widened skin of a sparse level pair may add.
+constexpr double kSparseEntries = 0.25;
+// Spheres per chunk of the list build's dynamic schedule.
+constexpr std::size_t kBuildChunk = 512;
 
 inline int wrap_any(int c, int n) {
   c %= n;
@@ -74,22 +80,36 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
     skin_.assign(nl * nl, 0.0);
     for (std::size_t p = 0; p < nl; ++p)
       for (std::size_t q = p; q < nl; ++q) skin_[p * nl + q] = 2.0 * kappa_ * levels[p].r_min;
+    moved_.assign(nl * nl, 0.0);
     steps_ = 0;
-    trip_ = {-1, -1};
+    tripped_ = false;
   }
-  // Adaptive skin: when a pair of levels forces rebuilds in quick succession (large spheres,
-  // or small rattlers pushed by them, move further than a small sphere's skin), its skin
-  // doubles, up to the larger level's own or twice the smaller's; it shrinks back when calm.
-  if (trip_.first >= 0 && steps_ < 8) {
-    const auto p = static_cast<std::size_t>(trip_.first), q = static_cast<std::size_t>(trip_.second);
-    // Dense levels (a jammed network: the skin's cost grows with its cube) may double their
-    // skin once; sparse levels of rattlers, whose lists stay short, up to eight times.
-    double level_volume = 0.0;
-    for (std::size_t i = levels[p].begin; i < levels[p].end; ++i) level_volume += s.radius[i] * s.radius[i] * s.radius[i];
-    level_volume *= 4.18879 * scale * scale * scale;  // 4π/3 · R³ in the unit box
-    const double same_cap = (level_volume > 0.05 ? 4.0 : 16.0) * kappa_ * levels[p].r_min;
-    const double cap = std::max(2.0 * kappa_ * levels[q].r_min, same_cap);
-    skin_[p * nl + q] = std::min(2.0 * skin_[p * nl + q], cap);
+  // Adaptive skin: when the list lasts fewer than 8 steps, every pair of levels that used at
+  // least half its skin (large spheres, or small rattlers pushed by them, move further than a
+  // small sphere's skin) widens to what 8 steps at the speed just seen need, at least doubling,
+  // up to a cap set by what the wider skin costs in list length. Calm again, skins shrink back.
+  if (tripped_ && steps_ < 8) {
+    for (std::size_t p = 0; p < nl; ++p) {
+      // Dense levels (a jammed network: the skin's cost grows with its cube) may double their
+      // skin once; sparse levels of rattlers, whose lists stay short, up to eight times.
+      double level_volume = 0.0;
+      for (std::size_t i = levels[p].begin; i < levels[p].end; ++i) level_volume += s.radius[i] * s.radius[i] * s.radius[i];
+      level_volume *= 4.0 / 3.0 * std::numbers::pi * scale * scale * scale;  // Σ 4π/3·R³ in the unit box
+      const double same_cap = (level_volume > 0.05 ? 4.0 : 16.0) * kappa_ * levels[p].r_min;
+      for (std::size_t q = p; q < nl; ++q) {
+        double& skin = skin_[p * nl + q];
+        const double used = moved_[p * nl + q];
+        if (used < 0.5 * skin) continue;
+        // Sparse level q: a skin s adds n_q·4π/3·((a + s)³ − a³) entries per sphere of level p,
+        // a = R_max,p + R_max,q; at most kSparseEntries of them.
+        const double a = scale * (levels[p].r_max + levels[q].r_max);
+        const double n_q = static_cast<double>(levels[q].end - levels[q].begin);
+        const double sparse_cap = (std::cbrt(a * a * a + kSparseEntries * 3.0 / (4.0 * std::numbers::pi * n_q)) - a) / scale;
+        const double cap = std::max({2.0 * kappa_ * levels[q].r_min, same_cap, sparse_cap});
+        const double wanted = std::max(2.0 * skin, used * 8.0 / static_cast<double>(std::max<long>(steps_, 1)));
+        skin = std::max(skin, std::min(wanted, cap));
+      }
+    }
   } else if (steps_ >= 64) {
     // Calm again: skins shrink back towards 2κ·R_min,p, shortening the lists.
     for (std::size_t p = 0; p < nl; ++p)
@@ -97,7 +117,7 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
         skin_[p * nl + q] = std::max(2.0 * kappa_ * levels[p].r_min, 0.7 * skin_[p * nl + q]);
   }
   steps_ = 0;
-  trip_ = {-1, -1};
+  tripped_ = false;
   for (std::size_t q = 0; q < nl; ++q) {
     double widest = 0.0;
     for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
@@ -110,20 +130,21 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   for (std::size_t q = 0; q < levels.size(); ++q)
     for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) level_of[i] = static_cast<int>(q);
 
-  // One pass per thread into private lists, then concatenated in thread order (deterministic).
-  // Per-thread scratch lists keep their capacity from build to build.
+  // Chunks of spheres handed out dynamically (small spheres search every larger level, large
+  // ones only their own: equal sphere counts would leave one thread waiting), each into its own
+  // list, concatenated in chunk order: the list is the same whichever thread did which chunk.
+  // Chunk lists keep their capacity from build to build.
+  const std::size_t chunks = (n + kBuildChunk - 1) / kBuildChunk;
   std::vector<std::vector<std::int32_t>>& local = local_;
-  local.resize(static_cast<std::size_t>(threads));
+  local.resize(chunks);
   // Counts go straight into offset_[i + 1], summed to offsets below (no scratch array).
   offset_.assign(n + 1, 0);
   const double* skin = skin_.data();
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const IndexRange range = static_range(n, t, threads);
-    auto& out = local[static_cast<std::size_t>(t)];
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
+    auto& out = local[chunk];
     out.clear();
-    for (std::size_t i = range.begin; i < range.end; ++i) {
+    for (std::size_t i = chunk * kBuildChunk; i < std::min(n, (chunk + 1) * kBuildChunk); ++i) {
       const std::size_t before = out.size();
       const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
       const std::size_t p = static_cast<std::size_t>(level_of[i]);
@@ -141,10 +162,12 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
           const int hi = static_cast<int>(std::floor((u[a] + reach) * m));
           span[a] = std::min(hi - lo[a] + 1, m);
         }
-        for (int a = 0; a < span[0]; ++a)
-          for (int b = 0; b < span[1]; ++b)
-            for (int c = 0; c < span[2]; ++c) {
-              const int cell = (wrap_any(lo[0] + a, m) * m + wrap_any(lo[1] + b, m)) * m + wrap_any(lo[2] + c, m);
+        const auto next = [m](int c) { return c + 1 == m ? 0 : c + 1; };
+        const int b0 = wrap_any(lo[1], m), c0 = wrap_any(lo[2], m);
+        for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
+          for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb))
+            for (int c = 0, cc = c0; c < span[2]; ++c, cc = next(cc)) {
+              const int cell = (ca * m + cb) * m + cc;
               for (std::int32_t k = level.cell_start[static_cast<std::size_t>(cell)];
                    k < level.cell_start[static_cast<std::size_t>(cell) + 1]; ++k) {
                 const std::int32_t j = level.members[static_cast<std::size_t>(k)];
@@ -163,13 +186,9 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   }
   for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
   neighbour_.resize(offset_[n]);
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const IndexRange range = static_range(n, t, threads);
-    const auto& in = local[static_cast<std::size_t>(t)];
-    std::copy(in.begin(), in.end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[range.begin]));
-  }
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk)
+    std::copy(local[chunk].begin(), local[chunk].end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[chunk * kBuildChunk]));
   split_ = weighted_splits(offset_, threads);
 
   x_ref_.assign(s.x.begin(), s.x.end());
@@ -184,14 +203,17 @@ bool NeighbourList::needs_rebuild(const std::vector<double>& displacement, doubl
   ++steps_;
   const double growth = std::max(0.0, scale - scale_ref_);
   const std::size_t nl = levels.size();
+  bool trip = false;
+  for (std::size_t p = 0; p < nl && !trip; ++p)
+    for (std::size_t q = p; q < nl && !trip; ++q)
+      trip = displacement[p] + displacement[q] + 2.0 * ref_error + growth * (levels[p].r_max + levels[q].r_max) >= scale_ref_ * skin_[p * nl + q];
+  if (!trip) return false;
+  // What each pair of levels used of its skin, for the next build's skins (caller's units).
   for (std::size_t p = 0; p < nl; ++p)
-    for (std::size_t q = p; q < nl; ++q) {
-      if (displacement[p] + displacement[q] + 2.0 * ref_error + growth * (levels[p].r_max + levels[q].r_max) >= scale_ref_ * skin_[p * nl + q]) {
-        trip_ = {static_cast<int>(p), static_cast<int>(q)};
-        return true;
-      }
-    }
-  return false;
+    for (std::size_t q = p; q < nl; ++q)
+      moved_[p * nl + q] = (displacement[p] + displacement[q] + growth * (levels[p].r_max + levels[q].r_max)) / scale_ref_;
+  tripped_ = true;
+  return true;
 }
 
 }  // namespace resos::kernels

@@ -83,7 +83,8 @@ class NeighbourList {
   std::vector<std::vector<std::int32_t>> local_;
   std::vector<double> skin_;            // skin of level pair (p, q), p ≤ q, caller's radius units
   long steps_ = 0;                      // steps since the last build
-  std::pair<int, int> trip_{-1, -1};    // level pair that asked for the last rebuild
+  std::vector<double> moved_;           // D_p + D_q + growth of each level pair when the list ran out
+  bool tripped_ = false;                // the list ran out (as opposed to a forced build)
   long builds_ = 0;
 };
 

@@ -1,12 +1,11 @@
-// Independent validity pass (DESIGN §9): a different neighbour search from the engine's (one
-// uniform grid by sorted cell keys, large spheres checked against all), no skin, no state
-// shared with the minimiser.
+// Independent validity pass (DESIGN §9): its own neighbour search (bands of factor 4 in
+// diameter, each a uniform grid without skin, against the engine's factor-2 levels with Verlet
+// skins), brute force up to 4000 spheres, no state shared with the minimiser.
 #include <omp.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <numeric>
 #include <vector>
 
 #include "kernels/packing.hpp"
@@ -29,62 +28,94 @@ double max_relative_overlap(std::span<const double> x, std::span<const double> y
     return (sigma - std::sqrt(dx * dx + dy * dy + dz * dz)) / sigma;
   };
   double worst = -1.0;
-  std::vector<double> sorted_d(diameters.begin(), diameters.end());
-  std::sort(sorted_d.begin(), sorted_d.end());
-  // Spheres above d_cut are "large": checked against every sphere. At most ~2e8/N of them.
-  const std::size_t cap = std::max<std::size_t>(16, static_cast<std::size_t>(2e8 / static_cast<double>(n)));
-  double d_cut = sorted_d.back();
-  if (n > 4000 && n > cap) d_cut = sorted_d[n - 1 - cap];
-  int cells = static_cast<int>(std::floor(L / d_cut));
-  if (n <= 4000 || cells < 3) {
+  if (n <= 4000) {
     // Brute force over all pairs.
 #pragma omp parallel for schedule(dynamic, 64) reduction(max : worst)
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = i + 1; j < n; ++j) worst = std::max(worst, overlap(i, j));
     return worst;
   }
-  std::vector<std::size_t> large, small;
-  for (std::size_t i = 0; i < n; ++i) (diameters[i] > d_cut ? large : small).push_back(i);
-  const double cell = L / cells;
-  auto index = [&](double u) {
-    double w = u - L * std::floor(u / L);
-    int c = static_cast<int>(w / cell);
-    return std::clamp(c, 0, cells - 1);
+  // Bands of diameters a factor 4 apart (band 0 the largest), each with a uniform periodic grid
+  // of cells at least its largest diameter. A pair is checked once: from the smaller sphere's
+  // band into its own (j > i) and every band of larger spheres, the cells within R_i + R_max,b.
+  const double d_top = *std::max_element(diameters.begin(), diameters.end());
+  std::vector<int> band_of(n);
+  int bands = 1;
+  for (std::size_t i = 0; i < n; ++i) {
+    band_of[i] = static_cast<int>(std::floor(0.5 * std::log2(d_top / diameters[i])));
+    bands = std::max(bands, band_of[i] + 1);
+  }
+  struct Band {
+    double d_max = 0;
+    int cells = 1;
+    std::vector<std::uint32_t> cell_start, members;
   };
-  std::vector<std::uint64_t> key(small.size());
-  std::vector<int> cx(small.size()), cy(small.size()), cz(small.size());
-  for (std::size_t k = 0; k < small.size(); ++k) {
-    const std::size_t i = small[k];
-    cx[k] = index(x[i]); cy[k] = index(y[i]); cz[k] = index(z[i]);
-    key[k] = (static_cast<std::uint64_t>(cx[k]) * cells + cy[k]) * cells + cz[k];
+  std::vector<Band> band(static_cast<std::size_t>(bands));
+  std::vector<std::size_t> count(static_cast<std::size_t>(bands), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    Band& b = band[static_cast<std::size_t>(band_of[i])];
+    b.d_max = std::max(b.d_max, diameters[i]);
+    ++count[static_cast<std::size_t>(band_of[i])];
   }
-  std::vector<std::size_t> order(small.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b] || (key[a] == key[b] && a < b); });
-  std::vector<std::uint64_t> sorted_key(order.size());
-  for (std::size_t k = 0; k < order.size(); ++k) sorted_key[k] = key[order[k]];
-#pragma omp parallel for schedule(dynamic, 256) reduction(max : worst)
-  for (std::size_t k = 0; k < small.size(); ++k) {
-    for (int a = -1; a <= 1; ++a)
-      for (int b = -1; b <= 1; ++b)
-        for (int c = -1; c <= 1; ++c) {
-          const std::uint64_t q = (static_cast<std::uint64_t>((cx[k] + a + cells) % cells) * cells +
-                                   static_cast<std::uint64_t>((cy[k] + b + cells) % cells)) * cells +
-                                  static_cast<std::uint64_t>((cz[k] + c + cells) % cells);
-          auto range = std::equal_range(sorted_key.begin(), sorted_key.end(), q);
-          for (auto it = range.first; it != range.second; ++it) {
-            const std::size_t m = order[static_cast<std::size_t>(it - sorted_key.begin())];
-            if (m <= k) continue;
-            worst = std::max(worst, overlap(small[k], small[m]));
-          }
-        }
+  auto wrapped = [&](double u) { return u - L * std::floor(u / L); };
+  auto cell_index = [](double w, double edge, int m) { return std::clamp(static_cast<int>(w / edge), 0, m - 1); };
+  std::vector<std::uint32_t> cell(n);
+  for (std::size_t k = 0; k < band.size(); ++k) {
+    Band& b = band[k];
+    if (count[k] == 0) continue;
+    // Sparse bands get no more than ~4 cells per sphere: coarser cells only add candidates.
+    const int by_size = std::max(1, static_cast<int>(std::floor(L / b.d_max)));
+    b.cells = std::min(by_size, std::max(1, static_cast<int>(std::cbrt(4.0 * static_cast<double>(count[k]) + 27.0))));
+    const std::size_t m = static_cast<std::size_t>(b.cells);
+    b.cell_start.assign(m * m * m + 1, 0);
   }
-#pragma omp parallel for schedule(dynamic, 1) reduction(max : worst)
-  for (std::size_t b = 0; b < large.size(); ++b)
-    for (std::size_t j = 0; j < n; ++j) {
-      if (j == large[b] || (diameters[j] > d_cut && j < large[b])) continue;
-      worst = std::max(worst, overlap(large[b], j));
+  for (std::size_t i = 0; i < n; ++i) {
+    Band& b = band[static_cast<std::size_t>(band_of[i])];
+    const double edge = L / b.cells;
+    const auto c = static_cast<std::size_t>((cell_index(wrapped(x[i]), edge, b.cells) * b.cells + cell_index(wrapped(y[i]), edge, b.cells)) * b.cells +
+                                            cell_index(wrapped(z[i]), edge, b.cells));
+    cell[i] = static_cast<std::uint32_t>(c);
+    ++b.cell_start[c + 1];
+  }
+  for (Band& b : band) {
+    for (std::size_t c = 1; c < b.cell_start.size(); ++c) b.cell_start[c] += b.cell_start[c - 1];
+    b.members.resize(b.cell_start.empty() ? 0 : b.cell_start.back());
+  }
+  {
+    std::vector<std::vector<std::uint32_t>> fill(band.size());
+    for (std::size_t k = 0; k < band.size(); ++k) fill[k] = band[k].cell_start;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto k = static_cast<std::size_t>(band_of[i]);
+      band[k].members[fill[k][cell[i]]++] = static_cast<std::uint32_t>(i);
     }
+  }
+#pragma omp parallel for schedule(dynamic, 256) reduction(max : worst)
+  for (std::size_t i = 0; i < n; ++i) {
+    const double u[3] = {wrapped(x[i]), wrapped(y[i]), wrapped(z[i])};
+    for (int k = 0; k <= band_of[i]; ++k) {
+      const Band& b = band[static_cast<std::size_t>(k)];
+      if (b.members.empty()) continue;
+      const int m = b.cells;
+      const double edge = L / m, reach = 0.5 * (diameters[i] + b.d_max);
+      int lo[3], span[3];
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = static_cast<int>(std::floor((u[a] - reach) / edge));
+        span[a] = std::min(static_cast<int>(std::floor((u[a] + reach) / edge)) - lo[a] + 1, m);
+      }
+      const bool same = k == band_of[i];
+      for (int a = 0; a < span[0]; ++a)
+        for (int c = 0; c < span[1]; ++c)
+          for (int e = 0; e < span[2]; ++e) {
+            const auto wrap = [m](int v) { return ((v % m) + m) % m; };
+            const auto q = static_cast<std::size_t>((wrap(lo[0] + a) * m + wrap(lo[1] + c)) * m + wrap(lo[2] + e));
+            for (std::uint32_t t = b.cell_start[q]; t < b.cell_start[q + 1]; ++t) {
+              const std::size_t j = b.members[t];
+              if (same && j <= i) continue;
+              worst = std::max(worst, overlap(i, j));
+            }
+          }
+    }
+  }
   return worst;
 }
 

@@ -365,6 +365,51 @@ TEST_CASE("grid: no contact is missed while needs_rebuild says the list is good"
   CHECK_FALSE(list.needs_rebuild(std::vector<double>(levels.size(), 0.0), scale0, levels));
 }
 
+TEST_CASE("grid: a sparse level's skin widens to its spheres' speed, missing no contact") {
+  // 200 small rattlers (r = 0.002) drift 2 of their radii per step through 800 large spheres
+  // (r = 0.1, ratio 50). With skins capped at a few small radii the list would be rebuilt every
+  // step; widened to the speed seen (the small level is sparse), it lasts several steps.
+  std::vector<double> r;
+  std::mt19937_64 rng(63);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < 1000; ++k) r.push_back(k < 200 ? 0.002 * (1.0 + 0.5 * u(rng)) : 0.1 * (1.0 + 0.5 * u(rng)));
+  std::sort(r.begin(), r.end());
+  const double scale = scale_for(r, 0.3);
+  SphereState s = random_state(r, scale, 64);
+  std::vector<GridLevel> levels = make_levels(s.radius);
+  REQUIRE(levels.size() >= 2);
+  NeighbourList list(0.2);
+  list.build(s, levels, 1);
+  const std::size_t pairs_before = list.pairs();
+  std::vector<double> ref_x = s.x, ref_y = s.y, ref_z = s.z;
+  const double step = 2.0 * 0.002 * scale;
+  int steps = 0, builds = 0, checked = 0;
+  for (; steps < 120; ++steps) {
+    for (std::size_t i = levels[0].begin; i < levels[0].end; ++i) {
+      s.x[i] = s.x[i] + step - std::floor(s.x[i] + step);
+      s.y[i] = s.y[i] + 0.5 * step - std::floor(s.y[i] + 0.5 * step);
+    }
+    std::vector<double> disp(levels.size(), 0.0);
+    for (std::size_t q = 0; q < levels.size(); ++q)
+      for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) {
+        const double dx = min_image(s.x[i] - ref_x[i]), dy = min_image(s.y[i] - ref_y[i]), dz = min_image(s.z[i] - ref_z[i]);
+        disp[q] = std::max(disp[q], std::sqrt(dx * dx + dy * dy + dz * dz));
+      }
+    if (list.needs_rebuild(disp, s.scale, levels)) {
+      list.build(s, levels, 1);
+      ref_x = s.x; ref_y = s.y; ref_z = s.z;
+      ++builds;
+    } else if (steps % 4 == 0) {
+      ++checked;
+      CHECK(missing(brute_contacts(s), list_pairs(list, s.size())) == 0);
+    }
+  }
+  CHECK(checked >= 5);
+  CHECK(builds <= steps / 4);  // every step without widening
+  // The wider skin of the sparse pair adds a fraction of an entry per small sphere.
+  CHECK(list.pairs() <= pairs_before + 200);
+}
+
 TEST_CASE("grid: the independent overlap check agrees with brute force") {
   std::mt19937_64 rng(71);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -453,6 +498,29 @@ TEST_CASE("grid: the independent overlap check agrees with brute force") {
     const double planted = brute_max_overlap(x, y, z, d, L);
     CHECK(planted >= 0.4 - 1e-9);
     CHECK(max_relative_overlap(x, y, z, d, L) == doctest::Approx(planted).epsilon(1e-12));
+  }
+  SUBCASE("N > 4000 over size ratio 1000 (six bands of the grid path)") {
+    // Number ∝ 1/d over 1..1000 and a dilute box: overlaps between every pair of bands.
+    const std::size_t n = 6000;
+    std::vector<double> d(n);
+    for (auto& di : d) di = std::pow(1000.0, u(rng));
+    const double L = box_for(d, 0.02);
+    random_positions(n, L, x, y, z);
+    const double b = brute_max_overlap(x, y, z, d, L);
+    REQUIRE(b > 0.5);
+    CHECK(max_relative_overlap(x, y, z, d, L) == doctest::Approx(b).epsilon(1e-12));
+    // Only one pair overlaps once every sphere is shrunk to a point but two: the smallest-band
+    // sphere and the largest, across the y face (their band grids are different).
+    std::vector<double> tiny(n, 1e-9);
+    const std::size_t big = static_cast<std::size_t>(std::max_element(d.begin(), d.end()) - d.begin());
+    const std::size_t small = static_cast<std::size_t>(std::min_element(d.begin(), d.end()) - d.begin());
+    tiny[big] = d[big];
+    tiny[small] = d[small];
+    x[small] = x[big]; z[small] = z[big];
+    y[big] = 0.1 * d[big]; y[small] = L - 0.3 * d[big];  // 0.4 d_big apart through the face
+    const double planted = brute_max_overlap(x, y, z, tiny, L);
+    REQUIRE(planted > 0.1);
+    CHECK(max_relative_overlap(x, y, z, tiny, L) == doctest::Approx(planted).epsilon(1e-12));
   }
   SUBCASE("no overlap: the result is not positive") {
     // A simple cubic lattice of 5³ spheres, d = 0.9 of the spacing.
