@@ -68,6 +68,7 @@ struct EstimateArgs : SetupArgs {
   std::string device = "cpu";
   std::string anneal = "off";
   std::string contact_law = "weighted";
+  std::string accuracy = "standard";
   std::string compare;
   bool quiet = false;
 };
@@ -289,6 +290,7 @@ void run_estimate(const EstimateArgs& a) {
   o.skip = !a.no_skip;
   o.skip_bound = a.skip_bound;
   o.packing.threads = a.threads;
+  kernels::apply_accuracy(o.packing, parse_accuracy(a.accuracy));
   if (!(a.overlap > 0.0 && a.overlap < 1.0)) throw std::invalid_argument("--overlap: the relative overlap tolerance must lie in (0, 1)");
   o.packing.max_relative_overlap = a.overlap;
   o.packing.device = parse_device(a.device);
@@ -419,6 +421,7 @@ void run_estimate(const EstimateArgs& a) {
                    {"device", a.device},
                    {"anneal", a.anneal},
                    {"contact_law", a.contact_law},
+                   {"accuracy", a.accuracy},
                    {"resume", a.resume},
                    {"snapshots", a.snapshots}};
     j["distribution"] = {{"diameter", psd.diameter}, {"probability", psd.probability}};
@@ -453,6 +456,7 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--device", args->device, "cpu, gpu or auto (default cpu)");
   add_anneal_option(cmd, args->anneal);
   add_contact_law_option(cmd, args->contact_law);
+  add_accuracy_option(cmd, args->accuracy);
   cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate");
   cmd->add_flag("--quiet", args->quiet, "no setup table or progress lines");
   cmd->callback([args] { run_estimate(*args); });

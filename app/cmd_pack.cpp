@@ -56,9 +56,7 @@ void run_pack(const PackArgs& a) {
   kernels::PackingOptions opt;
   opt.seed = a.seed;
   opt.threads = set_thread_count(a.threads);
-  kernels::apply_accuracy(opt, a.accuracy == "fast" ? kernels::Accuracy::fast
-                               : a.accuracy == "fine" ? kernels::Accuracy::fine
-                                                      : kernels::Accuracy::standard);
+  kernels::apply_accuracy(opt, parse_accuracy(a.accuracy));
   opt.max_relative_overlap = a.overlap;
   if (a.density_tolerance) opt.density_tolerance = *a.density_tolerance;
   if (a.target) opt.target_density = *a.target;
@@ -176,8 +174,7 @@ void add_pack_command(CLI::App& app) {
       ->check(CLI::Range(1e-12, 0.1));
   cmd->add_option("--density-tolerance", args->density_tolerance, "bisection gap on the density, relative (default by accuracy)")
       ->check(CLI::Range(1e-9, 0.1));
-  cmd->add_option("--accuracy", args->accuracy, "protocol preset: fast | standard | fine (default standard)")
-      ->check(CLI::IsMember({"fast", "standard", "fine"}));
+  add_accuracy_option(cmd, args->accuracy);
   cmd->add_option("--target", args->target, "stop at the first valid state with this packing density")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--initial-density", args->initial_density, "packing density of the random start that is quenched (default 0.70)")
       ->check(CLI::Range(0.3, 1.5));

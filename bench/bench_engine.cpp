@@ -4,7 +4,8 @@
 //   dist: mono | lognormal:DELTA (relative std of radii) | power:RATIO (number density ∝ d^-3.5
 //   between d_max/RATIO and d_max, the volume of a sieve curve with q = 0.5) | uniform:RATIO |
 //   numpow:RATIO:EXP (number density ∝ d^-EXP; EXP = 1 log-uniform) |
-//   classes:d1/v1,d2/v2,... (discrete sizes with volume shares, e.g. a glass-bead mixture)
+//   classes:d1/v1,d2/v2,... (discrete sizes with volume shares, e.g. a glass-bead mixture) |
+//   file:PATH (diameters, whitespace-separated, e.g. a fraction's sample from a snapshot; --n is ignored)
 // Prints one JSON line per run.
 #include <omp.h>
 
@@ -12,6 +13,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <random>
 #include <algorithm>
 #include <string>
@@ -27,6 +29,16 @@ std::vector<double> make_sample(const std::string& dist, std::size_t n, std::uin
   std::mt19937_64 rng(seed ^ 0xabcdefULL);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   if (dist == "mono") return d;
+  if (dist.rfind("file:", 0) == 0) {
+    std::ifstream in(dist.substr(5));
+    if (!in) {
+      std::fprintf(stderr, "cannot read %s\n", dist.substr(5).c_str());
+      std::exit(2);
+    }
+    d.clear();
+    for (double x; in >> x;) d.push_back(x);
+    return d;
+  }
   const auto colon = dist.find(':');
   const std::string kind = dist.substr(0, colon);
   const double value = colon == std::string::npos ? 0.0 : std::stod(dist.substr(colon + 1));
@@ -136,9 +148,9 @@ int main(int argc, char** argv) {
     std::printf("{\"dist\":\"%s\",\"n\":%zu,\"seed\":%llu,\"threads\":%d,\"phi\":%.6f,\"upper\":%.6f,\"overlap\":%.3g,"
                 "\"seconds\":%.3f,\"steps\":%ld,\"rebuilds\":%ld,\"levels\":%d,\"size_ratio\":%.1f,\"dmax_over_L\":%.4f,"
                 "\"us_per_sphere_step\":%.4f,\"pairs_per_sphere\":%.2f,\"annealed\":%s,\"contact_law\":\"%s\"}\n",
-                dist.c_str(), n, static_cast<unsigned long long>(opt.seed), p.threads, p.packing_density, p.upper_bound,
+                dist.c_str(), d.size(), static_cast<unsigned long long>(opt.seed), p.threads, p.packing_density, p.upper_bound,
                 p.max_relative_overlap, p.seconds, p.steps, p.neighbour_rebuilds, p.grid_levels, dmax / dmin,
-                dmax / p.box_length, 1e6 * p.seconds / (static_cast<double>(p.steps) * static_cast<double>(n)), p.pairs_per_sphere,
+                dmax / p.box_length, 1e6 * p.seconds / (static_cast<double>(p.steps) * static_cast<double>(d.size())), p.pairs_per_sphere,
                 p.annealed ? "true" : "false", resos::kernels::contact_law_name(opt.contact_law));
     if (std::getenv("RESOS_CONTACTS")) {
       const double L = p.box_length, tol = 1e-3;

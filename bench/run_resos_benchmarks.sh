@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller fuller3_045 fuller_naive wide fuller3_direct convergence window wide_ratio (default: fuller fuller_naive wide)
+# sections: fuller fuller3_045 fuller_naive wide wide_fast fuller3_direct convergence window wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -23,7 +23,10 @@ for s in $sections; do
       for m in fuller1 fuller2 fuller3; do run "$m-naive" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-2} --seed 1 --no-boundary; done ;;
     wide)          # the wide concrete-like mixture, about 30 fractions
       run wide-50k estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1
-      [ "${WIDE_200K:-0}" = 1 ] && run wide-200k estimate examples/concrete_wide.toml --n 200000 --active-share 0.5 --seed 1 ;;
+      run wide-50k-fast estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1 --accuracy fast
+      [ "${WIDE_200K:-0}" = 1 ] && run wide-200k estimate examples/concrete_wide.toml --n 200000 --active-share 0.5 --seed 1 --resume "${WIDE_200K_RESUME:-/tmp/resos-resume-wide-200k}" ;;
+    wide_fast)     # the wide mixture with the fast preset only
+      run wide-50k-fast estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1 --accuracy fast ;;
     fuller3_direct) # a direct packing of Fuller3 with 10^6 spheres (DIRECT_N, DIRECT_ACCURACY)
       dn=${DIRECT_N:-1000000}
       echo "# $(date -u +%FT%TZ): pack fuller3 n $dn" >> "$log"

@@ -446,4 +446,29 @@ TEST_CASE("cli: resos estimate with resume gives the identical estimate and writ
   CHECK_FALSE(fs::exists(dir / "c.json"));
   fs::remove_all(dir);
 }
+TEST_CASE("cli: resos estimate --accuracy is applied, recorded and part of the resume fingerprint" * doctest::timeout(300)) {
+  const fs::path dir = fresh_dir("cli_accuracy");
+  fs::create_directories(dir);
+  const std::string bin = RESOS_BINARY;
+  const std::string mix = std::string(RESOS_SOURCE_DIR) + "/examples/lognormal_0.2.toml";
+  const std::string common = bin + " estimate " + mix + " --n 400 --seed 2 --threads 1 --quiet --no-skip";
+  std::string out;
+  REQUIRE(run(common + " --accuracy fast --resume " + (dir / "resume").string() + " --json " + (dir / "fast.json").string(), out) == 0);
+  REQUIRE(run(common + " --json " + (dir / "standard.json").string(), out) == 0);
+  const json fast = read_json(dir / "fast.json"), standard = read_json(dir / "standard.json");
+  CHECK(fast.at("inputs").at("accuracy").get<std::string>() == "fast");
+  CHECK(standard.at("inputs").at("accuracy").get<std::string>() == "standard");
+  CHECK(fast.at("packing").at("refine_step").get<double>() == 0.0);  // no refinement after the settle
+  CHECK(standard.at("packing").at("refine_step").get<double>() > 0.0);
+  // The refinement only climbs from the valid state the fast preset stops at.
+  for (std::size_t k = 0; k < fast.at("fractions").size(); ++k)
+    CHECK(fast.at("fractions")[k].at("packing_density").get<double>() <=
+          standard.at("fractions")[k].at("packing_density").get<double>() + 1e-12);
+  // Packings of another preset are not reused from the resume directory.
+  CHECK(run(common + " --resume " + (dir / "resume").string(), out) != 0);
+  CHECK(out.find("different mixture or options") != std::string::npos);
+  CHECK(run(common + " --accuracy sloppy", out) != 0);
+  CHECK(std::count(out.begin(), out.end(), '\n') <= 1);
+  fs::remove_all(dir);
+}
 #endif
