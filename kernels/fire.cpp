@@ -194,28 +194,14 @@ RelaxResult FireMinimiser::relax(SphereState& s, std::vector<GridLevel>& levels,
     {
       const int t = omp_get_thread_num();
       const IndexRange r = static_range(n, t, T);
+      const FireMove step{dt, back, keep, c1, mix};
+      double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *pvx = s.vx.data(), *pvy = s.vy.data(), *pvz = s.vz.data();
       for (std::size_t q = 0; q < nl; ++q) {
         const std::size_t b = std::max(r.begin, levels[q].begin), e = std::min(r.end, levels[q].end);
         double m = 0;
 #pragma omp simd reduction(max : m)
-        for (std::size_t i = b; i < e; ++i) {
-          const double im = km[i] > 0.0 ? 1.0 / km[i] : 0.0;
-          const double ax = fx[i] * im, ay = fy[i] * im, az = fz[i] * im;
-          // A sphere without contacts stops: no force to follow, and a rattler in flight would
-          // only force neighbour-list rebuilds.
-          const double k_i = km[i] > 0.0 ? keep : 0.0;
-          double vx = k_i * s.vx[i], vy = k_i * s.vy[i], vz = k_i * s.vz[i];
-          double x = s.x[i] - back * s.vx[i], y = s.y[i] - back * s.vy[i], z = s.z[i] - back * s.vz[i];
-          vx = c1 * (vx + dt * ax) + mix * ax;
-          vy = c1 * (vy + dt * ay) + mix * ay;
-          vz = c1 * (vz + dt * az) + mix * az;
-          x += dt * vx; y += dt * vy; z += dt * vz;
-          x -= __builtin_floor(x); y -= __builtin_floor(y); z -= __builtin_floor(z);
-          s.x[i] = x; s.y[i] = y; s.z[i] = z;
-          s.vx[i] = vx; s.vy[i] = vy; s.vz[i] = vz;
-          const double dx = min_image(x - xr[i]), dy = min_image(y - yr[i]), dz = min_image(z - zr[i]);
-          m = std::max(m, dx * dx + dy * dy + dz * dz);
-        }
+        for (std::size_t i = b; i < e; ++i)
+          m = std::max(m, fire_move_sphere(i, step, fx, fy, fz, km, px, py, pz, pvx, pvy, pvz, xr.data(), yr.data(), zr.data()));
         thread_disp[static_cast<std::size_t>(t) * nl + q] = m;
       }
     }

@@ -65,21 +65,8 @@ void fire_move_device(SphereState& s, const std::vector<GridLevel>& levels, Devi
     double m = 0;
 #pragma omp target teams distribute parallel for device(f.device()) if (parallel : f.parallel()) reduction(max : m)
     for (std::size_t i = b; i < e; ++i) {
-      // The CPU pass 2 (fire.cpp), sphere by sphere.
-      const double im = km[i] > 0.0 ? 1.0 / km[i] : 0.0;
-      const double ax = fx[i] * im, ay = fy[i] * im, az = fz[i] * im;
-      const double k_i = km[i] > 0.0 ? keep : 0.0;
-      double vx = k_i * pvx[i], vy = k_i * pvy[i], vz = k_i * pvz[i];
-      double x = px[i] - back * pvx[i], y = py[i] - back * pvy[i], z = pz[i] - back * pvz[i];
-      vx = c1 * (vx + dt * ax) + mix * ax;
-      vy = c1 * (vy + dt * ay) + mix * ay;
-      vz = c1 * (vz + dt * az) + mix * az;
-      x += dt * vx; y += dt * vy; z += dt * vz;
-      x -= __builtin_floor(x); y -= __builtin_floor(y); z -= __builtin_floor(z);
-      px[i] = x; py[i] = y; pz[i] = z;
-      pvx[i] = vx; pvy[i] = vy; pvz[i] = vz;
-      const double dx = min_image(x - xr[i]), dy = min_image(y - yr[i]), dz = min_image(z - zr[i]);
-      m = std::max(m, dx * dx + dy * dy + dz * dz);
+      const FireMove step{dt, back, keep, c1, mix};
+      m = std::max(m, fire_move_sphere(i, step, fx, fy, fz, km, px, py, pz, pvx, pvy, pvz, xr, yr, zr));
     }
     level_disp[q] = std::sqrt(m);
   }

@@ -205,10 +205,34 @@ std::filesystem::path resume_record_path(const std::filesystem::path& dir, int r
   return dir / name;
 }
 
+namespace {
+
+// The engine protocol's settings: what makes two packings of one sample the same (the resume
+// fingerprint's "packing" block, and the report's with threads and device added).
+json protocol_json(const kernels::PackingOptions& k) {
+  return {{"max_relative_overlap", k.max_relative_overlap},
+          {"density_tolerance", k.density_tolerance},
+          {"initial_density", k.initial_density},
+          {"compression_step", k.compression_step},
+          {"compression_overlap", k.compression_overlap},
+          {"quench_steps", k.quench_steps},
+          {"refine_step", k.refine_step},
+          {"refine_budget", k.refine_budget},
+          {"jam_ratio", k.jam_ratio},
+          {"max_steps", k.max_steps},
+          {"contact_law", kernels::contact_law_name(k.contact_law)},
+          {"anneal", kernels::anneal_name(k.anneal)},
+          {"anneal_polydispersity", k.anneal_polydispersity},
+          {"anneal_overlap", k.anneal_overlap},
+          {"anneal_decay", k.anneal_decay},
+          {"anneal_floor", k.anneal_floor}};
+}
+
+}  // namespace
+
 json resume_inputs(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o) {
   json fractions = json::array();
   for (const auto& f : setup.fraction) fractions.push_back({f.lower, f.upper, f.empty ? 0.0 : f.window_upper});
-  const auto& k = o.packing;
   return {{"format", resume_format},
           {"diameter", psd.diameter},
           {"probability", psd.probability},
@@ -218,23 +242,7 @@ json resume_inputs(const NumberDistribution& psd, const Setup& setup, const Esti
           {"seed", o.seed},
           {"skip", o.skip},
           {"skip_bound", o.skip ? o.skip_bound : 0.0},
-          {"packing",
-           {{"max_relative_overlap", k.max_relative_overlap},
-            {"density_tolerance", k.density_tolerance},
-            {"initial_density", k.initial_density},
-            {"compression_step", k.compression_step},
-            {"compression_overlap", k.compression_overlap},
-            {"quench_steps", k.quench_steps},
-            {"refine_step", k.refine_step},
-            {"refine_budget", k.refine_budget},
-            {"jam_ratio", k.jam_ratio},
-            {"max_steps", k.max_steps},
-            {"contact_law", kernels::contact_law_name(k.contact_law)},
-            {"anneal", kernels::anneal_name(k.anneal)},
-            {"anneal_polydispersity", k.anneal_polydispersity},
-            {"anneal_overlap", k.anneal_overlap},
-            {"anneal_decay", k.anneal_decay},
-            {"anneal_floor", k.anneal_floor}}}};
+          {"packing", protocol_json(o.packing)}};
 }
 
 std::string fingerprint(const json& inputs) {
@@ -518,6 +526,9 @@ json to_json(const EstimateResult& r) {
                        {"partial_estimate_stderr", number_or_null(s.partial_estimate_stderr)},
                        {"seconds", s.seconds}});
   const auto& k = r.options.packing;
+  json packing = protocol_json(k);
+  packing["threads"] = k.threads;
+  packing["device"] = k.device == kernels::Device::cpu ? "cpu" : k.device == kernels::Device::gpu ? "gpu" : "auto";
   return {{"estimate", {{"mean", r.mean}, {"stderr", number_or_null(r.standard_error)}, {"repetitions", per_rep}}},
           {"fractions_effective", r.setup.effective},
           {"fractions_total", r.setup.fractions},
@@ -531,19 +542,7 @@ json to_json(const EstimateResult& r) {
           {"skip", r.options.skip},
           {"skip_bound", r.options.skip_bound},
           {"no_boundary", r.setup.no_boundary},
-          {"packing",
-           {{"max_relative_overlap", k.max_relative_overlap},
-            {"density_tolerance", k.density_tolerance},
-            {"initial_density", k.initial_density},
-            {"compression_step", k.compression_step},
-            {"refine_step", k.refine_step},
-            {"refine_budget", k.refine_budget},
-            {"quench_steps", k.quench_steps},
-            {"max_steps", k.max_steps},
-            {"contact_law", kernels::contact_law_name(k.contact_law)},
-            {"anneal", kernels::anneal_name(k.anneal)},
-            {"threads", k.threads},
-            {"device", k.device == kernels::Device::cpu ? "cpu" : k.device == kernels::Device::gpu ? "gpu" : "auto"}}},
+          {"packing", packing},
           {"fingerprint", r.fingerprint},
           {"notes", r.notes},
           {"resume_dir", r.options.resume_dir.string()},
