@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller fuller3_045 fuller_naive wide wide_fast fuller3_direct convergence window wide_ratio (default: fuller fuller_naive wide)
+# sections: fuller fuller3_045 fuller_naive wide wide_fast wide_200k fuller3_direct convergence window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -24,7 +24,11 @@ for s in $sections; do
     wide)          # the wide concrete-like mixture, about 30 fractions
       run wide-50k estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1
       run wide-50k-fast estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1 --accuracy fast
-      [ "${WIDE_200K:-0}" = 1 ] && run wide-200k estimate examples/concrete_wide.toml --n 200000 --active-share 0.5 --seed 1 --resume "${WIDE_200K_RESUME:-/tmp/resos-resume-wide-200k}" ;;
+      [ "${WIDE_200K:-0}" = 1 ] && run wide-200k${WIDE_200K_ACCURACY:+-$WIDE_200K_ACCURACY} estimate examples/concrete_wide.toml --n 200000 --active-share 0.5 --seed 1 \
+        --accuracy ${WIDE_200K_ACCURACY:-standard} --resume "${WIDE_200K_RESUME:-/tmp/resos-resume-wide-200k-${WIDE_200K_ACCURACY:-standard}}" ;;
+    wide_200k)     # only the N = 200 000 run of the wide mixture (WIDE_200K_ACCURACY=fast for the fast preset)
+      run wide-200k${WIDE_200K_ACCURACY:+-$WIDE_200K_ACCURACY} estimate examples/concrete_wide.toml --n 200000 --active-share 0.5 --seed 1 \
+        --accuracy ${WIDE_200K_ACCURACY:-standard} --resume "${WIDE_200K_RESUME:-/tmp/resos-resume-wide-200k-${WIDE_200K_ACCURACY:-standard}}" ;;
     wide_fast)     # the wide mixture with the fast preset only
       run wide-50k-fast estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1 --accuracy fast ;;
     fuller3_direct) # a direct packing of Fuller3 with 10^6 spheres (DIRECT_N, DIRECT_ACCURACY)
@@ -39,6 +43,14 @@ for s in $sections; do
       done; done
       for lim in 0.25 0.4; do
         run "wide-window$lim" estimate examples/concrete_wide.toml --n 20000 --active-share 0.5 --dmax-over-l $lim --seed 1
+      done ;;
+    wide_window)   # the window on the wide mixture, fast preset: d_max/L limit 0.2–0.45 at N = 20 000
+      for lim in 0.2 0.3 0.4 0.45; do
+        run "wide-20k-fast-window$lim" estimate examples/concrete_wide.toml --n 20000 --active-share 0.5 --dmax-over-l $lim --seed 1 --accuracy fast
+      done ;;
+    wide_convergence) # time against error on the wide mixture, fast preset: R = 3 at N = 10^4 for K/N 0.4, 0.5, 0.6
+      for share in 0.4 0.5 0.6; do
+        run "wide-10k-fast-share$share" estimate examples/concrete_wide.toml --n 10000 --active-share $share --repeat ${REPEAT:-3} --seed 1 --accuracy fast
       done ;;
     wide_ratio)    # the window ratio ρ set by hand on the wide mixture (N = 20 000 and 50 000)
       for rho in ${RHOS:-5 10}; do
