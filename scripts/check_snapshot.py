@@ -8,7 +8,8 @@ and prints one JSON object on stdout:
   {"n", "box_length", "packing_density", "max_relative_overlap", ...}
 Extra keys: n_active, n_boundary, packing_density_active, local_density
 (= V_active / (V_box - V_boundary), the RESOS local density), max_overlap_pair, d_max_over_L,
-minimum_image_valid, fractions, frame, unit, xdmf ("ok" | "missing").
+minimum_image_valid, fractions, frame, unit, xdmf ("ok" | "missing"). With --diameters FILE the
+spheres' diameters go to FILE, one per line.
 
 Pairs are found by brute force (numpy, blocks) up to --brute-force-limit spheres (default 2000)
 and through a periodic cell grid above that (the few spheres far larger than the rest are checked
@@ -330,6 +331,9 @@ def main(argv=None):
     parser.add_argument("--brute-force-limit", type=int, default=2000,
                         help="use brute force up to this many spheres, a cell grid above (default 2000;"
                              " both find every overlapping pair)")
+    parser.add_argument("--diameters", metavar="FILE", default=None,
+                        help="also write the spheres' diameters, one per line, to FILE (for"
+                             " `bench_engine --dist file:FILE`: the same sample packed alone)")
     args = parser.parse_args(argv)
     try:
         result = analyse(args.snapshot, args.frame, args.brute_force_limit)
@@ -340,6 +344,12 @@ def main(argv=None):
         sys.stderr.write("check_snapshot: error: %s: unreadable snapshot: %s\n" % (args.snapshot, exc))
         return 2
     print(json.dumps(result, indent=2))
+    if args.diameters:
+        with h5py.File(args.snapshot, "r") as f:
+            r = per_particle(f[PARTICLES], "radius", args.frame, result["n"], float)
+        tmp = "%s.tmp%d" % (args.diameters, os.getpid())
+        np.savetxt(tmp, 2.0 * r, fmt="%.17g")
+        os.replace(tmp, args.diameters)
     if args.max_overlap is not None and result["max_relative_overlap"] > args.max_overlap:
         sys.stderr.write("check_snapshot: max relative overlap %.3g exceeds %.3g\n"
                          % (result["max_relative_overlap"], args.max_overlap))

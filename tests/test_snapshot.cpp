@@ -271,6 +271,14 @@ TEST_CASE("snapshot: H5MD layout and values read back by h5py, h5dump and the XD
     const auto [status_grid, grid] = run("/usr/bin/python3 " + quote(checker) + " --brute-force-limit 1 " + quote(h5));
     REQUIRE_MESSAGE(status_grid == 0, grid);
     CHECK(nlohmann::json::parse(grid)["max_relative_overlap"].get<double>() == doctest::Approx(0.4).epsilon(1e-12));
+    // --diameters writes the sample back, one diameter per line, in the file's order.
+    const fs::path diameters = dir.path / "d.txt";
+    REQUIRE(run("/usr/bin/python3 " + quote(checker) + " --diameters " + quote(diameters) + " " + quote(h5) + " >/dev/null").first == 0);
+    std::ifstream in(diameters);
+    std::vector<double> back;
+    for (double d; in >> d;) back.push_back(d);
+    REQUIRE(back.size() == spheres.d.size());
+    for (std::size_t i = 0; i < back.size(); ++i) CHECK(back[i] == doctest::Approx(spheres.d[i]).epsilon(1e-15));
     // A tolerance below the overlap fails with status 1; a corrupted layout with status 2.
     CHECK(run("/usr/bin/python3 " + quote(checker) + " --max-overlap 1e-4 " + quote(h5) + " >/dev/null 2>&1").first == 1);
     CHECK(run("/usr/bin/python3 -c \"import h5py; h5py.File('" + h5.string() +
