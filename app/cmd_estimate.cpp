@@ -453,7 +453,7 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_flag("--no-skip", args->no_skip, "pack every fraction fully (no skip, no abort)");
   cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping (default 0.4; lowered to the smallest local density packed so far)");
   cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing (default 1e-4)");
-  cmd->add_option("--device", args->device, "cpu, gpu or auto (default cpu)");
+  add_device_option(cmd, args->device);
   add_anneal_option(cmd, args->anneal);
   add_contact_law_option(cmd, args->contact_law);
   add_accuracy_option(cmd, args->accuracy);

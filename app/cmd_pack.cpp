@@ -180,8 +180,7 @@ void add_pack_command(CLI::App& app) {
       ->check(CLI::Range(0.3, 1.5));
   add_anneal_option(cmd, args->anneal);
   add_contact_law_option(cmd, args->contact_law);
-  cmd->add_option("--device", args->device, "where the kernels run: cpu | gpu | auto (default cpu)")
-      ->check(CLI::IsMember({"cpu", "gpu", "auto"}));
+  add_device_option(cmd, args->device);
   cmd->add_flag("--quiet", args->quiet, "print nothing but errors and warnings");
   cmd->callback([args] {
     if (args->mixture.empty()) args->mixture = default_mixture_path();

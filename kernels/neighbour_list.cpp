@@ -25,6 +25,7 @@ std::vector<GridLevel> make_levels(const std::vector<double>& sorted_radius) {
     level.end = j;
     level.r_min = sorted_radius[i];
     level.r_max = sorted_radius[j - 1];
+    for (std::size_t k = i; k < j; ++k) level.radius_cubed += sorted_radius[k] * sorted_radius[k] * sorted_radius[k];
     levels.push_back(std::move(level));
     i = j;
   }
@@ -92,9 +93,7 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
     for (std::size_t p = 0; p < nl; ++p) {
       // Dense levels (a jammed network: the skin's cost grows with its cube) may double their
       // skin once; sparse levels of rattlers, whose lists stay short, up to eight times.
-      double level_volume = 0.0;
-      for (std::size_t i = levels[p].begin; i < levels[p].end; ++i) level_volume += s.radius[i] * s.radius[i] * s.radius[i];
-      level_volume *= 4.0 / 3.0 * std::numbers::pi * scale * scale * scale;  // Σ 4π/3·R³ in the unit box
+      const double level_volume = 4.0 / 3.0 * std::numbers::pi * scale * scale * scale * levels[p].radius_cubed;  // in the unit box
       const double same_cap = (level_volume > 0.05 ? 4.0 : 16.0) * kappa_ * levels[p].r_min;
       for (std::size_t q = p; q < nl; ++q) {
         double& skin = skin_[p * nl + q];
@@ -203,15 +202,15 @@ bool NeighbourList::needs_rebuild(const std::vector<double>& displacement, doubl
   ++steps_;
   const double growth = std::max(0.0, scale - scale_ref_);
   const std::size_t nl = levels.size();
+  // D_p + D_q + Δscale·(r_max,p + r_max,q) of every pair; kept for the next build's skins.
   bool trip = false;
-  for (std::size_t p = 0; p < nl && !trip; ++p)
-    for (std::size_t q = p; q < nl && !trip; ++q)
-      trip = displacement[p] + displacement[q] + 2.0 * ref_error + growth * (levels[p].r_max + levels[q].r_max) >= scale_ref_ * skin_[p * nl + q];
-  if (!trip) return false;
-  // What each pair of levels used of its skin, for the next build's skins (caller's units).
   for (std::size_t p = 0; p < nl; ++p)
-    for (std::size_t q = p; q < nl; ++q)
-      moved_[p * nl + q] = (displacement[p] + displacement[q] + growth * (levels[p].r_max + levels[q].r_max)) / scale_ref_;
+    for (std::size_t q = p; q < nl; ++q) {
+      const double sweep = growth * (levels[p].r_max + levels[q].r_max);
+      moved_[p * nl + q] = (displacement[p] + displacement[q] + sweep) / scale_ref_;
+      trip = trip || displacement[p] + displacement[q] + 2.0 * ref_error + sweep >= scale_ref_ * skin_[p * nl + q];
+    }
+  if (!trip) return false;
   tripped_ = true;
   return true;
 }

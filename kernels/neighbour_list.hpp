@@ -28,6 +28,7 @@ namespace resos::kernels {
 struct GridLevel {
   std::size_t begin = 0, end = 0;       // sphere index range (spheres are stored level by level)
   double r_min = 0, r_max = 0;          // caller radii bounds in this level
+  double radius_cubed = 0;              // Σ r³ of the level (caller units): its volume is 4π/3·scale³ of it
   int cells = 1;                        // cells per dimension
   std::vector<std::int32_t> cell_start; // cells³ + 1 offsets into `members`
   std::vector<std::int32_t> members;    // sphere indices sorted by cell
@@ -83,7 +84,7 @@ class NeighbourList {
   std::vector<std::vector<std::int32_t>> local_;
   std::vector<double> skin_;            // skin of level pair (p, q), p ≤ q, caller's radius units
   long steps_ = 0;                      // steps since the last build
-  std::vector<double> moved_;           // D_p + D_q + growth of each level pair when the list ran out
+  std::vector<double> moved_;           // D_p + D_q + growth of each level pair at the last check
   bool tripped_ = false;                // the list ran out (as opposed to a forced build)
   long builds_ = 0;
 };

@@ -103,10 +103,10 @@ double max_relative_overlap(std::span<const double> x, std::span<const double> y
         span[a] = std::min(static_cast<int>(std::floor((u[a] + reach) / edge)) - lo[a] + 1, m);
       }
       const bool same = k == band_of[i];
+      const auto wrap = [m](int v) { return ((v % m) + m) % m; };
       for (int a = 0; a < span[0]; ++a)
         for (int c = 0; c < span[1]; ++c)
           for (int e = 0; e < span[2]; ++e) {
-            const auto wrap = [m](int v) { return ((v % m) + m) % m; };
             const auto q = static_cast<std::size_t>((wrap(lo[0] + a) * m + wrap(lo[1] + c)) * m + wrap(lo[2] + e));
             for (std::uint32_t t = b.cell_start[q]; t < b.cell_start[q + 1]; ++t) {
               const std::size_t j = b.members[t];

@@ -159,6 +159,27 @@ void restore(FractionOutcome& o, const json& r, const std::filesystem::path& whe
   o.resumed = true;
 }
 
+// The engine protocol's settings: what makes two packings of one sample the same (the resume
+// fingerprint's "packing" block, and the report's with threads and device added).
+json protocol_json(const kernels::PackingOptions& k) {
+  return {{"max_relative_overlap", k.max_relative_overlap},
+          {"density_tolerance", k.density_tolerance},
+          {"initial_density", k.initial_density},
+          {"compression_step", k.compression_step},
+          {"compression_overlap", k.compression_overlap},
+          {"quench_steps", k.quench_steps},
+          {"refine_step", k.refine_step},
+          {"refine_budget", k.refine_budget},
+          {"jam_ratio", k.jam_ratio},
+          {"max_steps", k.max_steps},
+          {"contact_law", kernels::contact_law_name(k.contact_law)},
+          {"anneal", kernels::anneal_name(k.anneal)},
+          {"anneal_polydispersity", k.anneal_polydispersity},
+          {"anneal_overlap", k.anneal_overlap},
+          {"anneal_decay", k.anneal_decay},
+          {"anneal_floor", k.anneal_floor}};
+}
+
 json setup_fraction_json(const FractionSetup& f) {
   return {{"index", f.index},
           {"lower", f.lower},
@@ -204,31 +225,6 @@ std::filesystem::path resume_record_path(const std::filesystem::path& dir, int r
   std::snprintf(name, sizeof name, "rep%04d_fraction%04d.json", repetition, fraction);
   return dir / name;
 }
-
-namespace {
-
-// The engine protocol's settings: what makes two packings of one sample the same (the resume
-// fingerprint's "packing" block, and the report's with threads and device added).
-json protocol_json(const kernels::PackingOptions& k) {
-  return {{"max_relative_overlap", k.max_relative_overlap},
-          {"density_tolerance", k.density_tolerance},
-          {"initial_density", k.initial_density},
-          {"compression_step", k.compression_step},
-          {"compression_overlap", k.compression_overlap},
-          {"quench_steps", k.quench_steps},
-          {"refine_step", k.refine_step},
-          {"refine_budget", k.refine_budget},
-          {"jam_ratio", k.jam_ratio},
-          {"max_steps", k.max_steps},
-          {"contact_law", kernels::contact_law_name(k.contact_law)},
-          {"anneal", kernels::anneal_name(k.anneal)},
-          {"anneal_polydispersity", k.anneal_polydispersity},
-          {"anneal_overlap", k.anneal_overlap},
-          {"anneal_decay", k.anneal_decay},
-          {"anneal_floor", k.anneal_floor}};
-}
-
-}  // namespace
 
 json resume_inputs(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o) {
   json fractions = json::array();
