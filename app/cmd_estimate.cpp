@@ -60,6 +60,7 @@ struct EstimateArgs : SetupArgs {
   int repeat = 1;
   std::uint64_t seed = 1;
   int threads = 0;
+  int jobs = 1;
   std::string snapshots;
   std::string resume;
   bool no_skip = false;
@@ -290,6 +291,15 @@ void run_estimate(const EstimateArgs& a) {
   o.skip = !a.no_skip;
   o.skip_bound = a.skip_bound;
   o.packing.threads = a.threads;
+  // --jobs: repetitions side by side (§8), the threads shared out among them.
+  const int jobs = std::min(a.jobs, a.repeat);
+  if (a.jobs > threads)
+    throw std::invalid_argument("--jobs " + std::to_string(a.jobs) + ": more packings side by side than threads (" + std::to_string(threads) + ")");
+  if (jobs > 1) {
+    if (a.device != "cpu") throw std::invalid_argument("--jobs " + std::to_string(a.jobs) + ": side-by-side packings run on the CPU; use --device cpu or --jobs 1");
+    o.jobs = jobs;
+    o.packing.threads = threads / jobs;
+  }
   kernels::apply_accuracy(o.packing, parse_accuracy(a.accuracy));
   if (!(a.overlap > 0.0 && a.overlap < 1.0)) throw std::invalid_argument("--overlap: the relative overlap tolerance must lie in (0, 1)");
   o.packing.max_relative_overlap = a.overlap;
@@ -300,8 +310,9 @@ void run_estimate(const EstimateArgs& a) {
 
   if (!a.quiet) {
     print_setup(mixture, path, setup);
-    std::printf("estimate: R = %d repetition%s, seed %llu, %d thread%s, skip/abort %s\n", a.repeat, a.repeat == 1 ? "" : "s",
-                static_cast<unsigned long long>(a.seed), threads, threads == 1 ? "" : "s",
+    const std::string side = jobs > 1 ? ", " + std::to_string(jobs) + " side by side with " + std::to_string(o.packing.threads) + " each" : "";
+    std::printf("estimate: R = %d repetition%s, seed %llu, %d thread%s%s, skip/abort %s\n", a.repeat, a.repeat == 1 ? "" : "s",
+                static_cast<unsigned long long>(a.seed), threads, threads == 1 ? "" : "s", side.c_str(),
                 o.skip ? ("on (b = " + g(o.skip_bound) + ")").c_str() : "off");
     std::fflush(stdout);
   }
@@ -415,6 +426,7 @@ void run_estimate(const EstimateArgs& a) {
                    {"repeat", a.repeat},
                    {"seed", a.seed},
                    {"threads", a.threads},
+                   {"jobs", a.jobs},
                    {"no_skip", a.no_skip},
                    {"skip_bound", a.skip_bound},
                    {"overlap", a.overlap},
@@ -448,6 +460,8 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--repeat", args->repeat, "repetitions R (default 1)")->check(CLI::Range(1, 100000));
   cmd->add_option("--seed", args->seed, "seed of samples and packings (default 1)");
   cmd->add_option("--threads", args->threads, "threads (default: all)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--jobs", args->jobs, "repetitions packed side by side, sharing the threads (default 1; the estimate equals --jobs 1 with --threads threads/jobs)")
+      ->check(CLI::Range(1, 4096));
   cmd->add_option("--snapshots", args->snapshots, "write one H5MD snapshot (+ XDMF) per fraction packing into DIR");
   cmd->add_option("--resume", args->resume, "keep each finished packing in DIR and reuse what is there");
   cmd->add_flag("--no-skip", args->no_skip, "pack every fraction fully (no skip, no abort)");

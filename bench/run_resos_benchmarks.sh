@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller fuller3_045 fuller_naive wide wide_fast wide_200k fuller3_direct convergence window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
+# sections: fuller jobs fuller3_045 fuller_naive wide wide_fast wide_200k fuller3_direct convergence window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -17,6 +17,11 @@ for s in $sections; do
   case $s in
     fuller)        # the original study's setup: N = 50 000, 6 fractions, active share 0.51
       for m in fuller1 fuller2 fuller3; do run "$m" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-5} --seed 1; done ;;
+    jobs)          # repetitions side by side (--jobs 2, one thread each) against one at a time with both threads; Fuller3, R = 4
+      for round in 1 2; do
+        run fuller3-jobs1-r$round estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --repeat 4 --seed 1
+        run fuller3-jobs2-r$round estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --repeat 4 --seed 1 --jobs 2
+      done ;;
     fuller3_045)   # Fuller3 with the window limit 0.45: fraction 1 keeps the 10 mm beads (d_max/L 0.42), as in the original study
       run fuller3-dmax045 estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l 0.45 --repeat ${REPEAT:-5} --seed 1 ;;
     fuller_naive)  # the same without boundary spheres (naive hierarchical estimate)

@@ -2,17 +2,21 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <numeric>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -23,6 +27,10 @@ using json = nlohmann::json;
 using clock_type = std::chrono::steady_clock;
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 constexpr int resume_format = 2;  // 2: the weighted contact law (older records packed with the plain law)
+
+// Thrown through the engine's progress callback to stop a side-by-side packing after another
+// repetition failed.
+struct Cancelled {};
 
 double seconds_since(clock_type::time_point start) { return std::chrono::duration<double>(clock_type::now() - start).count(); }
 
@@ -257,8 +265,16 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
   if (fractions.empty()) throw std::invalid_argument("estimate: the setup has no non-empty fraction");
   const auto start = clock_type::now();
   const Packer packer = hooks.packer ? hooks.packer : default_packer();
+  if (options.jobs < 1) throw std::invalid_argument("--jobs: at least 1");
+  const int jobs = std::min(options.jobs, options.repetitions);
+  if (jobs > 1 && options.packing.threads < 1)
+    throw std::invalid_argument("estimate: repetitions side by side need the threads per packing set (packing.threads > 0)");
+  std::mutex hook_mutex;  // events, snapshots and progress of side-by-side repetitions, one at a time
+  std::atomic<bool> cancelled{false};
   auto emit = [&](const EstimateEvent& e) {
-    if (hooks.on_event) hooks.on_event(e);
+    if (!hooks.on_event) return;
+    const std::lock_guard lock(hook_mutex);
+    hooks.on_event(e);
   };
   auto event = [](EstimateEventKind kind, int r, int position, int count, const FractionSetup* f) {
     EstimateEvent e{};
@@ -277,7 +293,8 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
   if (!options.resume_dir.empty()) store.emplace(options.resume_dir, inputs);
   const int count = static_cast<int>(fractions.size());
 
-  for (int r = 0; r < options.repetitions; ++r) {
+  // One repetition: its fractions in increasing size, each threshold from the ones before (§6–§7).
+  auto run_repetition = [&](int r) {
     const auto rep_start = clock_type::now();
     RepetitionOutcome rep;
     rep.repetition = r;
@@ -333,11 +350,13 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
           kernels::PackingOptions k = options.packing;
           k.seed = o.packing_seed;
           k.target_density = o.target_density;
-          if (hooks.on_event)
+          if (hooks.on_event || jobs > 1)
             k.progress = [&](const kernels::PackingProgress& p) {
+              if (cancelled) throw Cancelled{};  // another repetition failed
+              if (!hooks.on_event) return;
               EstimateEvent e = event(EstimateEventKind::packing_progress, r, pos + 1, count, &f);
               e.progress = &p;
-              hooks.on_event(e);
+              emit(e);
             };
           const auto t0 = clock_type::now();
           const kernels::Packing packing = packer(sample.diameter, k);
@@ -352,7 +371,10 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
           o.device = packing.device;
           o.warnings = packing.warnings;
           if (store) store->save(r, f.index, record_of(o));
-          if (hooks.on_packing) hooks.on_packing(FractionPacking{f, sample, packing, o});
+          if (hooks.on_packing) {
+            const std::lock_guard lock(hook_mutex);  // snapshot writers (HDF5) are not thread-safe
+            hooks.on_packing(FractionPacking{f, sample, packing, o});
+          }
         }
         const FractionTerms terms = fraction_terms(o.p, o.active, o.v_active, o.v_boundary, o.container_volume);
         o.container_plus = terms.container;
@@ -374,10 +396,38 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
     }
     rep.estimate = packing_estimate(vsum, c);  // Φ̂ = ΣV_i / C_{1..m}
     rep.seconds = seconds_since(rep_start);
-    result.repetitions.push_back(std::move(rep));
+    auto& kept = result.repetitions[static_cast<std::size_t>(r)];
+    kept = std::move(rep);
     EstimateEvent done = event(EstimateEventKind::repetition_finished, r, count, count, nullptr);
-    done.repetition_outcome = &result.repetitions.back();
+    done.repetition_outcome = &kept;
     emit(done);
+  };
+  result.repetitions.resize(static_cast<std::size_t>(options.repetitions));
+  if (jobs == 1) {
+    for (int r = 0; r < options.repetitions; ++r) run_repetition(r);
+  } else {
+    // Side by side (§8): each worker takes the next repetition not yet begun. The first error
+    // stops the others at their next progress report; it is rethrown once all have stopped.
+    std::atomic<int> next{0};
+    std::exception_ptr error;
+    std::vector<std::thread> workers;
+    for (int w = 0; w < jobs; ++w)
+      workers.emplace_back([&] {
+        for (int r = next++; r < options.repetitions && !cancelled; r = next++) {
+          try {
+            run_repetition(r);
+          } catch (const Cancelled&) {
+            return;
+          } catch (...) {
+            const std::lock_guard lock(hook_mutex);
+            if (!error) error = std::current_exception();
+            cancelled = true;
+            return;
+          }
+        }
+      });
+    for (auto& w : workers) w.join();
+    if (error) std::rethrow_exception(error);
   }
 
   // Statistics over repetitions (§8), per fraction too.
@@ -535,6 +585,7 @@ json to_json(const EstimateResult& r) {
           {"n", r.setup.n},
           {"seed", r.options.seed},
           {"repetitions_count", r.options.repetitions},
+          {"jobs", std::min(r.options.jobs, r.options.repetitions)},
           {"skip", r.options.skip},
           {"skip_bound", r.options.skip_bound},
           {"no_boundary", r.setup.no_boundary},

@@ -40,6 +40,10 @@ struct EstimateOptions {
   double skip_bound = default_skip_bound;
   kernels::PackingOptions packing;     // engine settings; seed, target_density, progress are set per packing
   std::filesystem::path resume_dir;    // empty: no resume
+  // Repetitions packed side by side (§8), each packing with packing.threads threads (then > 0:
+  // a worker thread has no OpenMP default to fall back on). The repetitions are independent, so
+  // the estimate equals that of one job with the same packing.threads, bit for bit.
+  int jobs = 1;
 };
 
 using Packer = std::function<kernels::Packing(std::span<const double> diameters, const kernels::PackingOptions& options)>;
@@ -143,7 +147,10 @@ struct EstimateHooks {
 
 // Runs the estimate. Throws std::invalid_argument for bad options, std::runtime_error for a
 // resume directory holding results of other inputs, and lets the packer's errors through
-// (results finished before are already in the resume directory).
+// (results finished before are already in the resume directory; with jobs > 1 the packings
+// still running are stopped at their next progress report). With jobs > 1 the packer, the
+// hooks and the events are called from several threads: events, snapshots and progress
+// reports one at a time (under one lock), packers side by side.
 EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& options, const EstimateHooks& hooks = {});
 
 // The inputs a resume directory must match (distribution, setup, N, seed, skip, engine settings)

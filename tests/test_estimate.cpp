@@ -5,6 +5,8 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +16,8 @@
 #include <numbers>
 #include <numeric>
 #include <stdexcept>
+#include <mutex>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -269,6 +273,125 @@ TEST_CASE("estimate: resume after an interruption gives the identical estimate")
   fs::remove_all(o.resume_dir);
 }
 
+TEST_CASE("estimate: repetitions side by side give the identical estimate, hooks one at a time") {
+  const auto psd = power_law();
+  const Setup setup = power_law_setup(300);
+  EstimateOptions o;
+  o.repetitions = 4;
+  o.seed = 7;
+  o.packing.threads = 1;
+  FakeEngine reference_engine = engine_for(setup);
+  const EstimateResult reference = estimate(psd, setup, o, hooks_of(reference_engine));
+
+  // The fake engine behind a lock; the first two packings wait (up to 10 s) until both are in
+  // flight, so side-by-side packing is observed, not assumed.
+  FakeEngine engine = engine_for(setup);
+  std::mutex engine_mutex;
+  std::atomic<int> in_flight{0}, most_in_flight{0}, started{0};
+  std::atomic<bool> hook_inside{false}, hooks_overlapped{false};
+  std::atomic<int> fraction_events{0}, repetition_events{0}, snapshots{0};
+  EstimateHooks h;
+  h.packer = [&](std::span<const double> d, const kernels::PackingOptions& k) {
+    const int now = ++in_flight;
+    for (int seen = most_in_flight; now > seen && !most_in_flight.compare_exchange_weak(seen, now);) {}
+    if (started++ < 2) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while (most_in_flight < 2 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    kernels::Packing p;
+    {
+      const std::lock_guard lock(engine_mutex);
+      p = engine(d, k);
+    }
+    --in_flight;
+    return p;
+  };
+  auto enter = [&] {
+    if (hook_inside.exchange(true)) hooks_overlapped = true;
+  };
+  h.on_event = [&](const EstimateEvent& e) {
+    enter();
+    if (e.kind == EstimateEventKind::fraction_finished) ++fraction_events;
+    if (e.kind == EstimateEventKind::repetition_finished) ++repetition_events;
+    hook_inside = false;
+  };
+  h.on_packing = [&](const FractionPacking&) {
+    enter();
+    ++snapshots;
+    hook_inside = false;
+  };
+  o.jobs = 2;
+  const EstimateResult side = estimate(psd, setup, o, h);
+  CHECK(most_in_flight == 2);  // two repetitions packed at once, never more than --jobs
+  CHECK_FALSE(hooks_overlapped.load());
+  CHECK(engine.calls == reference_engine.calls);
+  CHECK(snapshots == engine.calls);
+  CHECK(repetition_events == 4);
+  CHECK(fraction_events == 4 * setup.effective);
+  CHECK(side.mean == reference.mean);
+  CHECK(side.standard_error == reference.standard_error);
+  REQUIRE(side.repetitions.size() == 4);
+  for (std::size_t r = 0; r < 4; ++r) {
+    CHECK(side.repetitions[r].repetition == static_cast<int>(r));
+    CHECK(side.repetitions[r].estimate == reference.repetitions[r].estimate);
+    REQUIRE(side.repetitions[r].fractions.size() == reference.repetitions[r].fractions.size());
+    for (std::size_t k = 0; k < side.repetitions[r].fractions.size(); ++k) {
+      CHECK(side.repetitions[r].fractions[k].status == reference.repetitions[r].fractions[k].status);
+      CHECK(side.repetitions[r].fractions[k].container == reference.repetitions[r].fractions[k].container);
+    }
+  }
+  CHECK(to_json(side).at("jobs").get<int>() == 2);
+
+  // Bad options.
+  o.jobs = 0;
+  CHECK_THROWS_AS((void)estimate(psd, setup, o, hooks_of(reference_engine)), std::invalid_argument);
+  o.jobs = 2;
+  o.packing.threads = 0;  // a worker thread has no OpenMP default to share out
+  CHECK_THROWS_AS((void)estimate(psd, setup, o, hooks_of(reference_engine)), std::invalid_argument);
+}
+
+TEST_CASE("estimate: an error in one side-by-side repetition stops the others and is rethrown") {
+  const auto psd = power_law();
+  const Setup setup = power_law_setup(300);
+  EstimateOptions o;
+  o.repetitions = 2;
+  o.seed = 7;
+  o.packing.threads = 1;
+  o.jobs = 2;
+  o.resume_dir = fresh_dir("jobs_error");
+  std::atomic<int> calls{0};
+  std::atomic<bool> stopped_by_progress{false};
+  EstimateHooks h;
+  // Repetition 0 fails at once; repetition 1's packing runs "forever" (reporting progress) until
+  // it is stopped.
+  h.packer = [&](std::span<const double>, const kernels::PackingOptions& k) -> kernels::Packing {
+    ++calls;
+    if (k.seed == packing_seed(o.seed, 0, setup.nonempty().front()->index)) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      while (calls < 2 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      throw std::runtime_error("fake engine: failed");  // once the other repetition's packing runs
+    }
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (std::chrono::steady_clock::now() < until) {
+      REQUIRE(k.progress);
+      try {
+        k.progress(kernels::PackingProgress{"compress", 0.5, 0.01, 0, 1, 0.1});
+      } catch (...) {
+        stopped_by_progress = true;
+        throw;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    throw std::runtime_error("fake engine: never stopped");
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, h), "fake engine: failed", std::runtime_error);
+  CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(15));
+  CHECK(calls == 2);
+  CHECK(stopped_by_progress.load());
+  fs::remove_all(o.resume_dir);
+}
+
 TEST_CASE("estimate: the JSON recomputes the estimate") {
   const auto psd = power_law();
   const Setup setup = power_law_setup(300);
@@ -444,6 +567,34 @@ TEST_CASE("cli: resos estimate with resume gives the identical estimate and writ
   CHECK(run(bin + " estimate " + mix + " --n 300 --seed 5 --quiet --resume " + (dir / "resume").string() + " --json " + (dir / "c.json").string(), out) != 0);
   CHECK(out.find("different mixture or options") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "c.json"));
+  fs::remove_all(dir);
+}
+TEST_CASE("cli: resos estimate --jobs packs repetitions side by side with the same estimate" * doctest::timeout(300)) {
+  const fs::path dir = fresh_dir("cli_jobs");
+  fs::create_directories(dir);
+  const std::string bin = RESOS_BINARY;
+  const std::string mix = std::string(RESOS_SOURCE_DIR) + "/examples/fuller1.toml";
+  const std::string common = bin + " estimate " + mix + " --n 2000 --fractions 3 --repeat 3 --seed 2 --quiet";
+  std::string out;
+  REQUIRE(run(common + " --threads 1 --json " + (dir / "one.json").string(), out) == 0);
+  REQUIRE(run(common + " --threads 2 --jobs 2 --json " + (dir / "two.json").string(), out) == 0);
+  const json one = read_json(dir / "one.json"), two = read_json(dir / "two.json");
+  // Every packing ran with one thread either way: the same packings, the same estimate.
+  CHECK(two.at("estimate") == one.at("estimate"));
+  CHECK(two.at("jobs").get<int>() == 2);
+  CHECK(two.at("inputs").at("jobs").get<int>() == 2);
+  CHECK(two.at("packing").at("threads").get<int>() == 1);
+  REQUIRE(two.at("fractions").size() == one.at("fractions").size());
+  for (std::size_t k = 0; k < one.at("fractions").size(); ++k) {
+    CHECK(two.at("fractions")[k].at("status") == one.at("fractions")[k].at("status"));
+    CHECK(two.at("fractions")[k].at("container") == one.at("fractions")[k].at("container"));
+  }
+  // More jobs than threads, or side by side on a GPU, is a one-line error.
+  CHECK(run(common + " --threads 1 --jobs 2", out) != 0);
+  CHECK(out.find("--jobs 2") != std::string::npos);
+  CHECK(std::count(out.begin(), out.end(), '\n') <= 1);
+  CHECK(run(common + " --threads 2 --jobs 2 --device gpu", out) != 0);
+  CHECK(out.find("--device cpu") != std::string::npos);
   fs::remove_all(dir);
 }
 TEST_CASE("cli: resos estimate --accuracy is applied, recorded and part of the resume fingerprint" * doctest::timeout(300)) {
