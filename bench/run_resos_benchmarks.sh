@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller jobs fuller3_045 fuller_naive wide wide_fast wide_200k fuller3_direct convergence window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
+# sections: fuller jobs fuller3_045 fuller3_1e6 fuller_naive wide wide_fast wide_200k fuller3_direct convergence window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -40,6 +40,9 @@ for s in $sections; do
       dn=${DIRECT_N:-1000000}
       echo "# $(date -u +%FT%TZ): pack fuller3 n $dn" >> "$log"
       /usr/bin/time -f "wall %e s, user %U s, max rss %M kB" -a -o "$log" "$resos" pack examples/fuller3.toml --n $dn --accuracy ${DIRECT_ACCURACY:-standard} --quiet --json "$out/resos-fuller3-direct-$dn.json" >> "$log" 2>&1 ;;
+    fuller3_1e6)   # RESOS at the direct packing's N = 10^6 and preset (fast), R = 1: the method against the direct packing at equal N
+      run fuller3-n1000000-fast estimate examples/fuller3.toml --n 1000000 --fractions 6 --active-share 0.51 --seed 1 --accuracy fast \
+        --resume "${F3_1E6_RESUME:-/tmp/resos-resume-fuller3-1e6-fast}" ;;
     convergence)   # time against error: N and m on Fuller3
       for n in 10000 50000 200000; do run "fuller3-n$n" estimate examples/fuller3.toml --n $n --fractions 6 --active-share 0.51 --repeat 3 --seed 1; done ;;
     window)        # the boundary window's effect: d_max/L limit on Fuller2 and Fuller3 (N = 50 000) and the wide mixture (N = 20 000)

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -485,6 +486,29 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
                              std::to_string(options.skip_bound) + " (lowest " + std::to_string(lowest) +
                              "): b was lowered to the lowest local density packed so far for the later skip decisions;"
                              " skipping is exact only if no skipped fraction packs looser still — check with --no-skip");
+  }
+  // Φ̂ rests on the last controlling fraction j (C_{1..m} = C_j⁺ + V_{j+1} + … + V_m). When its
+  // window leaves coarser classes out of its sample, so are their walls, which loosen the
+  // fines: the window is the method's main approximation (§5), and a wider one lowers Φ̂.
+  if (!setup.no_boundary) {
+    std::map<int, int> resting;  // fraction index → repetitions whose estimate rests on it
+    for (const auto& rep : result.repetitions) {
+      const FractionOutcome* last = nullptr;
+      for (const auto& o : rep.fractions)
+        if (o.branch == Branch::controlling) last = &o;
+      if (last) ++resting[last->fraction];
+    }
+    for (const auto& [index, reps] : resting) {
+      const FractionSetup& f = setup.fraction[static_cast<std::size_t>(index - 1)];
+      if (f.last || !(f.d_max < setup.largest)) continue;
+      std::ostringstream note;
+      note << std::setprecision(4) << "the estimate rests on fraction " << index << " (controlling in " << reps << " of " << result.repetitions.size()
+           << " repetitions), whose boundary window ends at " << f.d_max << " (rho = " << f.boundary_ratio << "): the coarser classes up to "
+           << setup.largest << " are not in its sample, nor are their walls, which loosen the fines; a wider window (larger --n, or "
+           << "--dmax-over-l) lowers such estimates (Fuller3 by 0.9 points when its coarsest beads enter, the wide example by about 1.2 "
+           << "points per doubling of rho: bench/README.md)";
+      result.notes.push_back(note.str());
+    }
   }
   result.seconds = seconds_since(start);
   return result;

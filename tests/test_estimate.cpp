@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <sys/wait.h>
 #include <numbers>
 #include <numeric>
@@ -390,6 +391,49 @@ TEST_CASE("estimate: an error in one side-by-side repetition stops the others an
   CHECK(calls == 2);
   CHECK(stopped_by_progress.load());
   fs::remove_all(o.resume_dir);
+}
+
+TEST_CASE("estimate: a note says when the estimate rests on a fraction whose window leaves coarser classes out") {
+  const auto psd = power_law();
+  auto note_on = [&](const EstimateResult& r) {
+    for (const auto& n : r.notes)
+      if (n.find("the estimate rests on fraction") != std::string::npos) return n;
+    return std::string{};
+  };
+  auto resting = [](const EstimateResult& r) {
+    int last = 0;
+    for (const auto& o : r.repetitions[0].fractions)
+      if (o.branch == Branch::controlling) last = o.fraction;
+    return last;
+  };
+  SetupOptions so;
+  so.n = 300;
+  so.active_share = 0.5;
+  so.dmax_over_l_limit = 0.1;  // narrow windows: every fraction's sample stops short of T
+  const Setup narrow = make_setup(psd, so);
+  // Fraction 1 packs loosely, every other one densely: they float, and Φ̂ rests on fraction 1.
+  FakeEngine e1 = engine_for(narrow);
+  e1.first_local = 0.2, e1.local_base = 0.9, e1.local_slope = 0;
+  EstimateOptions o;
+  o.seed = 3;
+  const EstimateResult a = estimate(psd, narrow, o, hooks_of(e1));
+  const int j = resting(a);
+  REQUIRE(j == narrow.nonempty().front()->index);
+  const FractionSetup& f = narrow.fraction[static_cast<std::size_t>(j - 1)];
+  REQUIRE(f.d_max < narrow.largest);
+  const std::string note = note_on(a);
+  CHECK(note.find("fraction " + std::to_string(j) + " ") != std::string::npos);
+  CHECK(note.find("1 of 1 repetitions") != std::string::npos);
+
+  // Windows up to T (the original study): nothing is left out, no note.
+  so.boundary_ratio = std::numeric_limits<double>::infinity();
+  const Setup full = make_setup(psd, so);
+  FakeEngine e2 = engine_for(full);
+  e2.first_local = 0.2, e2.local_base = 0.9, e2.local_slope = 0;
+  const EstimateResult b = estimate(psd, full, o, hooks_of(e2));
+  for (const auto& g : full.nonempty()) CHECK(g->d_max == full.largest);
+  CHECK(resting(b) == full.nonempty().front()->index);
+  CHECK(note_on(b).empty());
 }
 
 TEST_CASE("estimate: the JSON recomputes the estimate") {
