@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How much of the Fuller estimates' error the laboratory container's walls can explain.
+"""How much of the Fuller estimates' error the laboratory container's walls could explain, at most.
 
 The engine packs a periodic cube: a bulk without walls. The measured densities of the glass
 beads (validation/) come from a container whose walls loosen a layer of beads along them; the
@@ -14,7 +14,8 @@ volume share y_i,
 c comes from the eigen-densities alone (least squares through the origin, φ_bulk = the engine's
 monodisperse density); the mixtures' measured densities are not used to set it. The second
 assumption is an upper bound on the loss: next to a wall the fines fill some of the gaps the
-coarse beads leave.
+coarse beads leave. For Fuller3 it is far too high: the direct packing at N = 10^6 (no
+finite-box excess) is 0.7927, only 0.3 points above the measurement (bench/README.md).
 
 Usage: /usr/bin/python3 bench/container_wall.py [--bulk 0.64162] [--results bench/results]
 """
@@ -68,7 +69,7 @@ def main():
         after.append(abs(e1))
         print(f"{name:9} {est:8.4f} {dbar:8.3f} {100 * wall:8.2f}% {corrected:9.4f} {measured[name]:8.4f} {e0:+6.2f} {e1:+6.2f}")
     print(f"mean absolute error: {sum(before) / len(before):.2f} points in the periodic bulk, "
-          f"{sum(after) / len(after):.2f} with the first-order container wall")
+          f"{sum(after) / len(after):.2f} with the first-order container wall (an upper bound on the wall's loss)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller jobs fuller3_045 fuller3_1e6 fuller_naive wide wide_fast wide_200k fuller3_direct convergence window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
+# sections: fuller fuller_fast jobs fuller3_045 fuller3_m fuller3_1e6 fuller_1e6 fuller_naive wide wide_fast wide_200k fuller3_direct convergence window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -17,6 +17,8 @@ for s in $sections; do
   case $s in
     fuller)        # the original study's setup: N = 50 000, 6 fractions, active share 0.51
       for m in fuller1 fuller2 fuller3; do run "$m" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-5} --seed 1; done ;;
+    fuller_fast)   # the same with the fast preset (the preset of the N = 10^6 runs below)
+      for m in fuller1 fuller2 fuller3; do run "$m-fast" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-5} --seed 1 --accuracy fast; done ;;
     jobs)          # repetitions side by side (--jobs 2, one thread each) against one at a time with both threads; Fuller3, R = 4
       for round in 1 2; do
         run fuller3-jobs1-r$round estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --repeat 4 --seed 1
@@ -36,13 +38,23 @@ for s in $sections; do
         --accuracy ${WIDE_200K_ACCURACY:-standard} --resume "${WIDE_200K_RESUME:-/tmp/resos-resume-wide-200k-${WIDE_200K_ACCURACY:-standard}}" ;;
     wide_fast)     # the wide mixture with the fast preset only
       run wide-50k-fast estimate examples/concrete_wide.toml --n 50000 --active-share 0.5 --seed 1 --accuracy fast ;;
-    fuller3_direct) # a direct packing of Fuller3 with 10^6 spheres (DIRECT_N, DIRECT_ACCURACY)
-      dn=${DIRECT_N:-1000000}
-      echo "# $(date -u +%FT%TZ): pack fuller3 n $dn" >> "$log"
-      /usr/bin/time -f "wall %e s, user %U s, max rss %M kB" -a -o "$log" "$resos" pack examples/fuller3.toml --n $dn --accuracy ${DIRECT_ACCURACY:-standard} --quiet --json "$out/resos-fuller3-direct-$dn.json" >> "$log" 2>&1 ;;
+    fuller3_direct) # a direct packing of Fuller3 (DIRECT_MIX=fuller2 for another mixture) with 10^6 spheres (DIRECT_N, DIRECT_ACCURACY)
+      dn=${DIRECT_N:-1000000}; dm=${DIRECT_MIX:-fuller3}
+      echo "# $(date -u +%FT%TZ): pack $dm n $dn" >> "$log"
+      /usr/bin/time -f "wall %e s, user %U s, max rss %M kB" -a -o "$log" "$resos" pack examples/$dm.toml --n $dn --accuracy ${DIRECT_ACCURACY:-standard} --quiet --json "$out/resos-$dm-direct-$dn${DIRECT_ACCURACY:+-$DIRECT_ACCURACY}.json" >> "$log" 2>&1 ;;
+    fuller3_m)     # time against error in m on Fuller3 (N = 50 000, R = 3): effective m 2 / 3 (default) / 5 / 6
+      run fuller3-m3 estimate examples/fuller3.toml --n 50000 --fractions 3 --active-share 0.51 --repeat 3 --seed 1
+      run fuller3-m6 estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --repeat 3 --seed 1
+      run fuller3-m10 estimate examples/fuller3.toml --n 50000 --fractions 10 --active-share 0.51 --repeat 3 --seed 1
+      run fuller3-per-class estimate examples/fuller3.toml --n 50000 --fraction-per-class --repeat 3 --seed 1 ;;
     fuller3_1e6)   # RESOS at the direct packing's N = 10^6 and preset (fast), R = 1: the method against the direct packing at equal N
       run fuller3-n1000000-fast estimate examples/fuller3.toml --n 1000000 --fractions 6 --active-share 0.51 --seed 1 --accuracy fast \
         --resume "${F3_1E6_RESUME:-/tmp/resos-resume-fuller3-1e6-fast}" ;;
+    fuller_1e6)    # the same for FULLER_1E6 (default: fuller1 fuller2): the Fuller errors without the finite box
+      for m in ${FULLER_1E6:-fuller1 fuller2}; do
+        run $m-n1000000-fast estimate examples/$m.toml --n 1000000 --fractions 6 --active-share 0.51 --seed 1 --accuracy fast \
+          --resume "/tmp/resos-resume-$m-1e6-fast"
+      done ;;
     convergence)   # time against error: N and m on Fuller3
       for n in 10000 50000 200000; do run "fuller3-n$n" estimate examples/fuller3.toml --n $n --fractions 6 --active-share 0.51 --repeat 3 --seed 1; done ;;
     window)        # the boundary window's effect: d_max/L limit on Fuller2 and Fuller3 (N = 50 000) and the wide mixture (N = 20 000)
