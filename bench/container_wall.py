@@ -14,8 +14,8 @@ volume share y_i,
 c comes from the eigen-densities alone (least squares through the origin, φ_bulk = the engine's
 monodisperse density); the mixtures' measured densities are not used to set it. The second
 assumption is an upper bound on the loss: next to a wall the fines fill some of the gaps the
-coarse beads leave. For Fuller3 it is far too high: the direct packing at N = 10^6 (no
-finite-box excess) is 0.7927, only 0.3 points above the measurement (bench/README.md).
+coarse beads leave. For Fuller3 it is far too high: the direct packing at N = 10^6 (far less
+small-box excess) is 0.7927, only 0.3 points above the measurement (bench/README.md).
 
 Usage: /usr/bin/python3 bench/container_wall.py [--bulk 0.64162] [--results bench/results]
 """
