@@ -47,11 +47,11 @@ for s in $sections; do
       run fuller3-m6 estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --repeat 3 --seed 1
       run fuller3-m10 estimate examples/fuller3.toml --n 50000 --fractions 10 --active-share 0.51 --repeat 3 --seed 1
       run fuller3-per-class estimate examples/fuller3.toml --n 50000 --fraction-per-class --repeat 3 --seed 1 ;;
-    fuller3_1e6)   # RESOS at the direct packing's N = 10^6 and preset (fast), R = 1: the method against the direct packing at equal N
-      run fuller3-n1000000-fast estimate examples/fuller3.toml --n 1000000 --fractions 6 --active-share 0.51 --seed 1 --accuracy fast --repeat ${REPEAT_1E6:-1} \
-        --resume "${F3_1E6_RESUME:-/tmp/resos-resume-fuller3-1e6-fast}" ;;
-    fuller_1e6)    # the same for FULLER_1E6 (default: fuller1 fuller2): the Fuller errors at N = 10^6 (REPEAT_1E6=2 adds a repetition to the resume directories)
-      for m in ${FULLER_1E6:-fuller1 fuller2}; do
+    fuller_1e6|fuller3_1e6) # RESOS at N = 10^6 with the direct packing's preset (fast): the Fuller errors without most of the small box,
+                   # and the method against the direct packing at equal N. fuller3_1e6: Fuller3 only; fuller_1e6: FULLER_1E6
+                   # (default fuller1 fuller2). REPEAT_1E6=2 adds a repetition through the resume directories.
+      mixes=${FULLER_1E6:-fuller1 fuller2}; [ "$s" = fuller3_1e6 ] && mixes=fuller3
+      for m in $mixes; do
         run $m-n1000000-fast estimate examples/$m.toml --n 1000000 --fractions 6 --active-share 0.51 --seed 1 --accuracy fast --repeat ${REPEAT_1E6:-1} \
           --resume "/tmp/resos-resume-$m-1e6-fast"
       done ;;

@@ -287,6 +287,7 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
   EstimateResult result;
   result.setup = setup;
   result.options = options;
+  result.options.jobs = jobs;  // as run: never more than the repetitions
   result.options.packing.progress = nullptr;
   const json inputs = resume_inputs(psd, setup, options);
   result.fingerprint = fingerprint(inputs);
@@ -609,7 +610,7 @@ json to_json(const EstimateResult& r) {
           {"n", r.setup.n},
           {"seed", r.options.seed},
           {"repetitions_count", r.options.repetitions},
-          {"jobs", std::min(r.options.jobs, r.options.repetitions)},
+          {"jobs", r.options.jobs},
           {"skip", r.options.skip},
           {"skip_bound", r.options.skip_bound},
           {"no_boundary", r.setup.no_boundary},

@@ -79,6 +79,14 @@ struct FakeEngine {
   }
 };
 
+// Polls `done` every millisecond until it holds or `limit` has passed (a broken implementation
+// fails its checks instead of hanging the test).
+template <class Predicate>
+void wait_until(Predicate done, std::chrono::steady_clock::duration limit) {
+  const auto until = std::chrono::steady_clock::now() + limit;
+  while (!done() && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+}
+
 EstimateHooks hooks_of(FakeEngine& e) {
   EstimateHooks h;
   h.packer = [&e](std::span<const double> d, const kernels::PackingOptions& o) { return e(d, o); };
@@ -295,10 +303,7 @@ TEST_CASE("estimate: repetitions side by side give the identical estimate, hooks
   h.packer = [&](std::span<const double> d, const kernels::PackingOptions& k) {
     const int now = ++in_flight;
     for (int seen = most_in_flight; now > seen && !most_in_flight.compare_exchange_weak(seen, now);) {}
-    if (started++ < 2) {
-      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-      while (most_in_flight < 2 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
+    if (started++ < 2) wait_until([&] { return most_in_flight >= 2; }, std::chrono::seconds(10));
     kernels::Packing p;
     {
       const std::lock_guard lock(engine_mutex);
@@ -368,8 +373,7 @@ TEST_CASE("estimate: an error in one side-by-side repetition stops the others an
   h.packer = [&](std::span<const double>, const kernels::PackingOptions& k) -> kernels::Packing {
     ++calls;
     if (k.seed == packing_seed(o.seed, 0, setup.nonempty().front()->index)) {
-      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-      while (calls < 2 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      wait_until([&] { return calls >= 2; }, std::chrono::seconds(10));
       throw std::runtime_error("fake engine: failed");  // once the other repetition's packing runs
     }
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
