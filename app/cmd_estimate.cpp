@@ -292,8 +292,9 @@ void run_estimate(const EstimateArgs& a) {
   o.skip_bound = a.skip_bound;
   o.packing.threads = a.threads;
   // --jobs: repetitions side by side (§8), the threads shared out among them.
+  // More jobs than repetitions is no error: the spare jobs have nothing to pack.
   const int jobs = std::min(a.jobs, a.repeat);
-  if (a.jobs > threads)
+  if (jobs > threads)
     throw std::invalid_argument("--jobs " + std::to_string(a.jobs) + ": more packings side by side than threads (" + std::to_string(threads) + ")");
   if (jobs > 1) {
     if (a.device != "cpu") throw std::invalid_argument("--jobs " + std::to_string(a.jobs) + ": side-by-side packings run on the CPU; use --device cpu or --jobs 1");

@@ -643,6 +643,13 @@ TEST_CASE("cli: resos estimate --jobs packs repetitions side by side with the sa
   CHECK(std::count(out.begin(), out.end(), '\n') <= 1);
   CHECK(run(common + " --threads 2 --jobs 2 --device gpu", out) != 0);
   CHECK(out.find("--device cpu") != std::string::npos);
+  // With one repetition there is one packing at a time whatever --jobs says.
+  const std::string single = bin + " estimate " + mix + " --n 2000 --fractions 3 --seed 2 --quiet --threads 1 --jobs 2";
+  REQUIRE(run(single + " --json " + (dir / "single.json").string(), out) == 0);
+  const json s1 = read_json(dir / "single.json");
+  CHECK(s1.at("jobs").get<int>() == 1);
+  CHECK(s1.at("inputs").at("jobs").get<int>() == 2);
+  CHECK(s1.at("packing").at("threads").get<int>() == 1);
   fs::remove_all(dir);
 }
 TEST_CASE("cli: resos estimate --accuracy is applied, recorded and part of the resume fingerprint" * doctest::timeout(300)) {
