@@ -596,6 +596,7 @@ TEST_CASE("cli: resos estimate with resume gives the identical estimate and writ
   std::string out;
   REQUIRE(run(common + " --json " + (dir / "a.json").string() + " --snapshots " + (dir / "snap").string(), out) == 0);
   CHECK(out.find("RESOS estimate of the packing density") != std::string::npos);
+  CHECK(out.find("systematic error, not in the ±") != std::string::npos);  // the ± is statistical only
   const json a = read_json(dir / "a.json");
   const double mean = a.at("estimate").at("mean").get<double>();
   CHECK(mean > 0.6);  // monodisperse jamming, ~0.64 (DESIGN §12)
