@@ -1,9 +1,13 @@
 // resos setup / resos estimate (DESIGN §3–§8, §11): the dry run of the fractions and the RESOS
 // estimate of the packing density, with its report, JSON, snapshots and resume directory.
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -37,6 +41,73 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
+// Ctrl-C (SIGINT) or SIGTERM during an estimate: the first raises this flag, which the estimate
+// polls (it stops at the next progress report and the finished packings stay in the resume
+// directory); a second one ends the process at once.
+std::atomic<bool> interrupt_requested{false};
+std::atomic<int> interrupt_signal{0};
+static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free, "stored from a signal handler");
+
+extern "C" void on_interrupt(int signal_number) {
+  interrupt_signal.store(signal_number);
+  interrupt_requested.store(true);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+}
+
+// on_interrupt for SIGINT and SIGTERM while an estimate runs, the previous handlers afterwards.
+// A signal the caller ignores stays ignored (a shell ignores SIGINT in background jobs).
+class InterruptHandler {
+ public:
+  InterruptHandler() {
+    interrupt_requested.store(false);
+    for (std::size_t k = 0; k < 2; ++k) {
+      previous_[k] = std::signal(signals_[k], on_interrupt);
+      if (previous_[k] == SIG_IGN) std::signal(signals_[k], SIG_IGN);
+    }
+  }
+  ~InterruptHandler() {
+    for (std::size_t k = 0; k < 2; ++k) std::signal(signals_[k], previous_[k]);
+  }
+  InterruptHandler(const InterruptHandler&) = delete;
+  InterruptHandler& operator=(const InterruptHandler&) = delete;
+
+ private:
+  static constexpr int signals_[2] = {SIGINT, SIGTERM};
+  void (*previous_[2])(int) = {SIG_DFL, SIG_DFL};
+};
+
+// An exclusive flock on a file for as long as the object lives (released by the kernel if the
+// process dies): one run at a time in an automatic resume directory.
+class FileLock {
+ public:
+  explicit FileLock(const fs::path& file) {
+    fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ >= 0 && ::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      fd_ = -1;
+    }
+  }
+  ~FileLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+  bool held() const { return fd_ >= 0; }
+
+ private:
+  int fd_ = -1;
+};
+
+// Finished packings kept in a resume directory (its repRRRR_fractionFFFF.json records).
+int kept_packings(const fs::path& dir) {
+  int count = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec))
+    count += entry.path().filename().string().rfind("rep", 0) == 0 && entry.path().extension() == ".json";
+  return count;
+}
+
 struct SetupArgs {
   std::string mixture;
   std::size_t n = 50000;
@@ -63,6 +134,7 @@ struct EstimateArgs : SetupArgs {
   int jobs = 1;
   std::string snapshots;
   std::string resume;
+  bool no_resume = false;
   bool no_skip = false;
   double skip_bound = default_skip_bound;
   double overlap = 1e-4;
@@ -308,6 +380,25 @@ void run_estimate(const EstimateArgs& a) {
   o.packing.anneal = parse_anneal(a.anneal);
   o.packing.contact_law = parse_contact_law(a.contact_law);
   o.resume_dir = a.resume;
+  // Without --resume the finished packings are kept all the same, in .resos-resume/FINGERPRINT
+  // of the working folder, until the run completes: after a Ctrl-C or a crash the same command
+  // resumes from them. --no-resume keeps nothing.
+  // One run at a time uses it (a lock file inside); a second run of the same inputs in the same
+  // folder keeps nothing rather than share it.
+  bool automatic_resume = false;
+  std::optional<FileLock> resume_lock;
+  if (a.resume.empty() && !a.no_resume) {
+    const fs::path dir = fs::path(".resos-resume") / fingerprint(resume_inputs(psd, setup, o));
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (!ec) resume_lock.emplace(dir / "lock");
+    if (ec || !resume_lock->held())
+      std::fprintf(stderr, "resos: warning: cannot keep finished packings in %s (%s): an interruption loses them; use --resume DIR\n",
+                   dir.string().c_str(), ec ? ec.message().c_str() : "another run of the same inputs uses it");
+    else
+      o.resume_dir = dir, automatic_resume = true;
+  }
+  o.stop = &interrupt_requested;
 
   if (!a.quiet) {
     print_setup(mixture, path, setup);
@@ -315,6 +406,9 @@ void run_estimate(const EstimateArgs& a) {
     std::printf("estimate: R = %d repetition%s, seed %llu, %d thread%s%s, skip/abort %s\n", a.repeat, a.repeat == 1 ? "" : "s",
                 static_cast<unsigned long long>(a.seed), threads, threads == 1 ? "" : "s", side.c_str(),
                 o.skip ? ("on (b = " + g(o.skip_bound) + ")").c_str() : "off");
+    if (automatic_resume)
+      std::printf("finished packings are kept in %s until the run completes: after an interruption the same command resumes from them\n",
+                  o.resume_dir.string().c_str());
     std::fflush(stdout);
   }
 
@@ -367,7 +461,19 @@ void run_estimate(const EstimateArgs& a) {
     };
   }
 
-  const EstimateResult r = estimate(psd, setup, o, hooks);
+  const EstimateResult r = [&] {
+    const InterruptHandler on_signal;
+    try {
+      return estimate(psd, setup, o, hooks);
+    } catch (const EstimateInterrupted&) {
+      line.clear();
+      const int status = 128 + interrupt_signal.load();  // as a shell reports a process ended by that signal
+      if (o.resume_dir.empty()) throw Interrupted("interrupted: nothing was kept (--no-resume)", status);
+      throw Interrupted("interrupted: " + std::to_string(kept_packings(o.resume_dir)) + " finished packing(s) are kept in " +
+                            o.resume_dir.string() + "; run the same command again to resume from them",
+                        status);
+    }
+  }();
 
   // Report: per-fraction table, the estimate ± standard error, counts and time.
   std::printf("\n%4s %11s %11s %9s %9s %8s %12s %-9s %-11s %9s\n", "i", "t_{i-1}", "t_i", "active", "boundary", "dmax/L", "local dens.", "status",
@@ -442,8 +548,15 @@ void run_estimate(const EstimateArgs& a) {
                    {"resume", a.resume},
                    {"snapshots", a.snapshots}};
     j["distribution"] = {{"diameter", psd.diameter}, {"probability", psd.probability}};
+    j["resume_automatic"] = automatic_resume;  // resume_dir was .resos-resume/…, removed now that the run completed
     if (!models_json.is_null()) j["models"] = models_json;
     io::write_json_atomically(a.json, j);
+  }
+  // Completed, and its outputs written: the automatic resume directory has served.
+  if (automatic_resume) {
+    std::error_code ec;
+    fs::remove_all(o.resume_dir, ec);
+    fs::remove(o.resume_dir.parent_path(), ec);  // only if no other run keeps packings there
   }
 }
 
@@ -468,7 +581,9 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--jobs", args->jobs, "repetitions packed side by side, sharing the threads (default 1; the estimate equals --jobs 1 with --threads threads/jobs)")
       ->check(CLI::Range(1, 4096));
   cmd->add_option("--snapshots", args->snapshots, "write one H5MD snapshot (+ XDMF) per fraction packing into DIR");
-  cmd->add_option("--resume", args->resume, "keep each finished packing in DIR and reuse what is there");
+  cmd->add_option("--resume", args->resume,
+                  "keep each finished packing in DIR and reuse what is there (default: .resos-resume/FINGERPRINT, removed once the run completes)");
+  cmd->add_flag("--no-resume", args->no_resume, "keep no finished packings on disk (an interruption loses them)");
   cmd->add_flag("--no-skip", args->no_skip, "pack every fraction fully (no skip, no abort)");
   cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping (default 0.4; lowered to the smallest local density packed so far)");
   cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing (default 1e-4)");

@@ -2,6 +2,9 @@
 // One function per subcommand registers it on the CLI11 app (DESIGN §11).
 #include <CLI/CLI.hpp>
 
+#include <stdexcept>
+#include <string>
+
 namespace resos::app {
 
 void add_pack_command(CLI::App& app);      // app/cmd_pack.cpp
@@ -12,6 +15,13 @@ void add_models_command(CLI::App& app);    // app/cmd_models.cpp
 // Caps OpenMP and oneTBB to the same thread count (never nested); 0 keeps the default.
 // Returns the count in force.
 int set_thread_count(int threads);
+
+// A command stopped by SIGINT/SIGTERM once it kept what it had finished; `status` is the exit
+// status, 128 + the signal (130 for Ctrl-C, 143 for SIGTERM).
+struct Interrupted : std::runtime_error {
+  Interrupted(const std::string& what, int exit_status) : std::runtime_error(what), status(exit_status) {}
+  int status;
+};
 
 // The built-in example mixture used when no file is given.
 const char* default_mixture_path();

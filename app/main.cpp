@@ -47,6 +47,10 @@ int main(int argc, char** argv) {
     // One line, like every other error (DESIGN §11); `resos CMD --help` lists the options.
     std::fprintf(stderr, "resos: error: %s (see --help)\n", e.what());
     return 2;
+  } catch (const resos::app::Interrupted& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "resos: %s\n", e.what());
+    return e.status;
   } catch (const std::exception& e) {
     std::fflush(stdout);
     std::fprintf(stderr, "resos: error: %s\n", e.what());

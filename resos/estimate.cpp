@@ -272,6 +272,9 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
     throw std::invalid_argument("estimate: repetitions side by side need the threads per packing set (packing.threads > 0)");
   std::mutex hook_mutex;  // events, snapshots and progress of side-by-side repetitions, one at a time
   std::atomic<bool> cancelled{false};
+  auto stop_if_asked = [&] {
+    if (options.stop && options.stop->load()) throw EstimateInterrupted("interrupted");
+  };
   auto emit = [&](const EstimateEvent& e) {
     if (!hooks.on_event) return;
     const std::lock_guard lock(hook_mutex);
@@ -307,6 +310,7 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
     // than b (fines among a coarse window: local densities of 0.02–0.04 in the wide mixture).
     double bound = options.skip_bound;
     for (int pos = 0; pos < count; ++pos) {
+      stop_if_asked();
       const FractionSetup& f = *fractions[static_cast<std::size_t>(pos)];
       FractionOutcome o;
       o.repetition = r;
@@ -352,9 +356,10 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
           kernels::PackingOptions k = options.packing;
           k.seed = o.packing_seed;
           k.target_density = o.target_density;
-          if (hooks.on_event || jobs > 1)
+          if (hooks.on_event || jobs > 1 || options.stop)
             k.progress = [&](const kernels::PackingProgress& p) {
               if (cancelled) throw Cancelled{};  // another repetition failed
+              stop_if_asked();
               if (!hooks.on_event) return;
               EstimateEvent e = event(EstimateEventKind::packing_progress, r, pos + 1, count, &f);
               e.progress = &p;

@@ -7,8 +7,10 @@
 // it completes (with a fingerprint of the inputs); rerunning the same command redoes only the
 // missing packings and gives the identical estimate. Snapshot writing and progress reporting
 // are callbacks: the CLI wires them to io/ and the terminal.
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <stdexcept>
 #include <functional>
 #include <span>
 #include <string>
@@ -44,6 +46,15 @@ struct EstimateOptions {
   // a worker thread has no OpenMP default to fall back on). The repetitions are independent, so
   // the estimate equals that of one job with the same packing.threads, bit for bit.
   int jobs = 1;
+  // Raised from outside (the CLI's SIGINT/SIGTERM handler) to stop the run: estimate() throws
+  // EstimateInterrupted at the next fraction or progress report of a packing. Null: never.
+  const std::atomic<bool>* stop = nullptr;
+};
+
+// Thrown when EstimateOptions::stop was raised. The packings finished before are in the resume
+// directory; the one in progress is lost.
+struct EstimateInterrupted : std::runtime_error {
+  using std::runtime_error::runtime_error;
 };
 
 using Packer = std::function<kernels::Packing(std::span<const double> diameters, const kernels::PackingOptions& options)>;

@@ -53,9 +53,13 @@ struct FakeEngine {
   int fail_after = -1;  // throw on call number fail_after + 1
   double local_base = 0.5, local_slope = 0.2;  // φ(z) = base + slope·(mean d / max d)
   double first_local = 0;                       // > 0: the first fraction's φ instead
+  std::atomic<bool>* stop = nullptr;            // raised during call number stop_on_call (a Ctrl-C)
+  int stop_on_call = -1;
   kernels::Packing operator()(std::span<const double> d, const kernels::PackingOptions& o) {
     if (fail_after >= 0 && calls >= fail_after) throw std::runtime_error("fake engine: interrupted");
     ++calls;
+    if (stop && calls == stop_on_call) stop->store(true);
+    if (o.progress) o.progress({"relax", 0.5, 0.1, 0.0, 1, 0.0});  // as the engine reports a few times a second
     const FractionSetup* f = nullptr;
     for (const auto* g : setup->nonempty())
       if (g->lower < d.front() && d.front() <= g->upper) f = g;
@@ -90,6 +94,16 @@ void wait_until(Predicate done, std::chrono::steady_clock::duration limit) {
 EstimateHooks hooks_of(FakeEngine& e) {
   EstimateHooks h;
   h.packer = [&e](std::span<const double> d, const kernels::PackingOptions& o) { return e(d, o); };
+  return h;
+}
+
+// The same for side-by-side repetitions: one packing at a time inside the fake engine.
+EstimateHooks locked_hooks_of(FakeEngine& e, std::mutex& m) {
+  EstimateHooks h;
+  h.packer = [&e, &m](std::span<const double> d, const kernels::PackingOptions& o) {
+    const std::lock_guard lock(m);
+    return e(d, o);
+  };
   return h;
 }
 
@@ -280,6 +294,44 @@ TEST_CASE("estimate: resume after an interruption gives the identical estimate")
   CHECK_THROWS_AS((void)estimate(psd, setup, other, hooks_of(e)), std::runtime_error);
   CHECK(e.calls == 0);
   fs::remove_all(o.resume_dir);
+}
+
+TEST_CASE("estimate: a raised stop flag interrupts the run, keeping the finished packings for a resume") {
+  const auto psd = power_law();
+  const Setup setup = power_law_setup(300);
+  for (const int jobs : {1, 2}) {
+    CAPTURE(jobs);
+    EstimateOptions o;
+    o.repetitions = 2;
+    o.seed = 5;
+    o.jobs = jobs;
+    o.packing.threads = 1;
+    std::mutex engine_mutex;  // jobs = 2: packings one at a time, so which one is lost is known
+    FakeEngine reference_engine = engine_for(setup);
+    const EstimateResult reference = estimate(psd, setup, o, locked_hooks_of(reference_engine, engine_mutex));
+    const int total = reference_engine.calls;
+    REQUIRE(total >= 4);
+
+    std::atomic<bool> stop{false};
+    o.stop = &stop;
+    o.resume_dir = fresh_dir("stop" + std::to_string(jobs));
+    FakeEngine interrupted = engine_for(setup);
+    interrupted.stop = &stop;
+    interrupted.stop_on_call = 2;  // the flag goes up during the second packing, which is lost
+    CHECK_THROWS_AS((void)estimate(psd, setup, o, locked_hooks_of(interrupted, engine_mutex)), EstimateInterrupted);
+    int kept = 0;
+    for (const auto& entry : fs::directory_iterator(o.resume_dir)) kept += entry.path().filename().string().rfind("rep", 0) == 0;
+    CHECK(kept == 1);
+    CHECK(interrupted.calls <= 3);  // at most the other job's packing in flight began after the flag
+
+    stop = false;
+    FakeEngine rest = engine_for(setup);
+    const EstimateResult resumed = estimate(psd, setup, o, locked_hooks_of(rest, engine_mutex));
+    CHECK(rest.calls == total - 1);
+    CHECK(resumed.resumed == 1);
+    CHECK(resumed.mean == reference.mean);
+    fs::remove_all(o.resume_dir);
+  }
 }
 
 TEST_CASE("estimate: repetitions side by side give the identical estimate, hooks one at a time") {
@@ -618,6 +670,51 @@ TEST_CASE("cli: resos estimate with resume gives the identical estimate and writ
   CHECK_FALSE(fs::exists(dir / "c.json"));
   fs::remove_all(dir);
 }
+TEST_CASE("cli: an interrupted estimate keeps the finished packings in .resos-resume, and the same command resumes from them" * doctest::timeout(300)) {
+  const fs::path dir = fresh_dir("cli_interrupt");
+  fs::create_directories(dir);
+  const std::string bin = RESOS_BINARY;
+  const std::string mix = std::string(RESOS_SOURCE_DIR) + "/examples/fuller3.toml";
+  const std::string command = bin + " estimate " + mix + " --n 2000 --fractions 3 --repeat 2 --seed 3 --threads 1 --quiet";
+  // SIGTERM once the first packing is kept (polled for up to 60 s); the exit status goes to rc.
+  // (A shell's background job ignores SIGINT, and resos leaves an ignored signal ignored: Ctrl-C
+  // in a terminal takes the same path as SIGTERM here.)
+  const std::string script = "cd " + dir.string() + " && (" + command + " --json a.json > out.txt 2> err.txt & p=$!; i=0; " +
+                             "while [ -z \"$(ls .resos-resume/*/rep0000_fraction0001.json 2>/dev/null)\" ] && [ $i -lt 1200 ]; do sleep 0.05; i=$((i+1)); done; " +
+                             "kill -TERM $p; wait $p; echo $? > rc)";
+  REQUIRE(std::system(script.c_str()) == 0);
+  std::ifstream rc_file(dir / "rc");
+  int rc = -1;
+  rc_file >> rc;
+  CHECK(rc == 128 + 15);  // 128 + SIGTERM, as a shell reports it
+  std::ifstream err_file(dir / "err.txt");
+  const std::string err(std::istreambuf_iterator<char>(err_file), {});
+  CHECK(err.find("finished packing(s) are kept in .resos-resume/") != std::string::npos);
+  CHECK(err.find("run the same command again") != std::string::npos);
+  CHECK(!fs::exists(dir / "a.json"));  // no result under the final name
+  REQUIRE(fs::exists(dir / ".resos-resume"));
+  int kept = 0;
+  for (const auto& sub : fs::directory_iterator(dir / ".resos-resume"))
+    for (const auto& entry : fs::directory_iterator(sub.path())) kept += entry.path().filename().string().rfind("rep", 0) == 0;
+  CHECK(kept >= 1);
+
+  // The same command resumes, completes and removes the automatic directory; the estimate is
+  // that of an uninterrupted run that keeps nothing.
+  std::string out;
+  REQUIRE(run("cd " + dir.string() + " && " + command + " --json b.json", out) == 0);
+  const json b = read_json(dir / "b.json");
+  CHECK(b.at("counts").at("resumed").get<int>() == kept);
+  CHECK(b.at("resume_automatic").get<bool>());
+  CHECK(!fs::exists(dir / ".resos-resume"));
+  REQUIRE(run("cd " + dir.string() + " && " + command + " --no-resume --json c.json", out) == 0);
+  const json c = read_json(dir / "c.json");
+  CHECK(c.at("estimate") == b.at("estimate"));
+  CHECK(c.at("counts").at("resumed").get<int>() == 0);
+  CHECK(!c.at("resume_automatic").get<bool>());
+  CHECK(!fs::exists(dir / ".resos-resume"));
+  fs::remove_all(dir);
+}
+
 TEST_CASE("cli: resos estimate --jobs packs repetitions side by side with the same estimate" * doctest::timeout(300)) {
   const fs::path dir = fresh_dir("cli_jobs");
   fs::create_directories(dir);
