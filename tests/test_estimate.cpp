@@ -649,6 +649,11 @@ TEST_CASE("cli: resos estimate with resume gives the identical estimate and writ
   REQUIRE(run(common + " --json " + (dir / "a.json").string() + " --snapshots " + (dir / "snap").string(), out) == 0);
   CHECK(out.find("RESOS estimate of the packing density") != std::string::npos);
   CHECK(out.find("systematic error, not in the ±") != std::string::npos);  // the ± is statistical only
+  // The measured error is of the method with boundary spheres: the naive estimate does not get it.
+  std::string naive;
+  REQUIRE(run(bin + " estimate " + mix + " --n 300 --seed 4 --threads 1 --quiet --no-boundary --no-resume", naive) == 0);
+  CHECK(naive.find("RESOS estimate of the packing density") != std::string::npos);
+  CHECK(naive.find("systematic error") == std::string::npos);
   const json a = read_json(dir / "a.json");
   const double mean = a.at("estimate").at("mean").get<double>();
   CHECK(mean > 0.6);  // monodisperse jamming, ~0.64 (DESIGN §12)
