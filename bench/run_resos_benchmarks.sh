@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller fuller_fast jobs fuller3_045 fuller3_m fuller3_1e6 fuller_1e6 fuller_naive wide wide_fast wide_200k fuller3_direct convergence preset_n fuller3_1e6_standard window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
+# sections: fuller fuller_fast jobs fuller3_045 fuller3_m fuller3_1e6 fuller_1e6 fuller_naive wide wide_fast wide_200k fuller3_direct convergence preset_n fuller_1e6_standard window wide_window wide_convergence wide_ratio (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -59,9 +59,11 @@ for s in $sections; do
       for n in 10000 50000 200000; do run "fuller3-n$n" estimate examples/fuller3.toml --n $n --fractions 6 --active-share 0.51 --repeat 3 --seed 1; done ;;
     preset_n)      # fast against standard as N grows: Fuller3 at 2·10^5 with the fast preset (seed 1: the samples of the standard run's repetitions)
       run fuller3-n200000-fast estimate examples/fuller3.toml --n 200000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-1} --seed 1 --accuracy fast ;;
-    fuller3_1e6_standard) # Fuller3 at 10^6 with the standard preset (the 10^6 runs above are fast), one repetition (~1 h here)
-      run fuller3-n1000000-standard estimate examples/fuller3.toml --n 1000000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-1} --seed 1 \
-        --resume /tmp/resos-resume-fuller3-1e6-standard ;;
+    fuller_1e6_standard) # RESOS at 10^6 with the standard preset (the 10^6 runs above are fast), one repetition; FULLER_1E6_STANDARD lists the mixtures (Fuller3: 35 min here)
+      for m in ${FULLER_1E6_STANDARD:-fuller3}; do
+        run $m-n1000000-standard estimate examples/$m.toml --n 1000000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-1} --seed 1 \
+          --resume /tmp/resos-resume-$m-1e6-standard
+      done ;;
     window)        # the boundary window's effect: d_max/L limit on Fuller2 and Fuller3 (N = 50 000) and the wide mixture (N = 20 000)
       for lim in 0.25 0.3 0.4 0.45; do for m in fuller2 fuller3; do
         run "$m-window$lim" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l $lim --repeat ${REPEAT:-1} --seed 1
