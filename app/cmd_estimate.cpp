@@ -508,7 +508,8 @@ void run_estimate(const EstimateArgs& a) {
   // The ± is statistical only; say what the validation runs measured of the systematic error.
   if (!r.setup.no_boundary)
     std::printf("systematic error, not in the ±: the Fuller glass-bead estimates of this engine lie above the measured densities by 0.5 to 2.3 "
-                "points at N = 50 000, Fuller3 by 1.0 at N = 10^6 (with --accuracy fast the three by 0.1 to 0.9) (bench/README.md; docs/method.md, "
+                "points at N = 50 000, Fuller1 and Fuller3 by 0.25 and 1.0 at N = 10^6 (with --accuracy fast the three by 0.1 to 0.9) "
+                "(bench/README.md; docs/method.md, "
                 "\"Choosing N\")\n");
   std::printf("packings: %d packed, %d aborted, %d skipped, %d resumed; time saved by skip/abort ≈ %.1f s; packing %.1f s, total %.1f s\n", r.packed,
               r.aborted, r.skipped, r.resumed, r.seconds_saved, r.packing_seconds,
