@@ -3,7 +3,6 @@
 //   bench_kernels [--n 100000] [--threads T] [--repeat 200]
 #include <omp.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cmath>
@@ -32,30 +31,21 @@ int main(int argc, char** argv) {
   apply_accuracy(opt, Accuracy::fast);
   std::vector<double> d(n, 1.0);
   const Packing p = pack(d, opt);
-  // Spheres in the engine's order (by cell of a grid of about one diameter): the packing
-  // returns them in input order, whose neighbours are anywhere in memory.
-  const int m = std::max(1, static_cast<int>(p.box_length / 1.2));
-  std::vector<std::size_t> order(n);
-  std::vector<std::uint64_t> key(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto c = [&](double u) { return static_cast<std::uint64_t>(std::min(m - 1, static_cast<int>(u / p.box_length * m))); };
-    key[i] = (c(p.x[i]) * static_cast<std::uint64_t>(m) + c(p.y[i])) * static_cast<std::uint64_t>(m) + c(p.z[i]);
-    order[i] = i;
-  }
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b] || (key[a] == key[b] && a < b); });
   SphereState s;
   s.resize(n);
   s.scale = 1.0 / p.box_length;
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t i = order[k];
-    s.x[k] = p.x[i] / p.box_length;
-    s.y[k] = p.y[i] / p.box_length;
-    s.z[k] = p.z[i] / p.box_length;
-    s.radius[k] = 0.5;
-    s.id[k] = static_cast<std::int32_t>(i);
+  for (std::size_t i = 0; i < n; ++i) {
+    s.x[i] = p.x[i] / p.box_length;
+    s.y[i] = p.y[i] / p.box_length;
+    s.z[i] = p.z[i] / p.box_length;
+    s.radius[i] = 0.5;
+    s.id[i] = static_cast<std::int32_t>(i);
   }
   std::vector<GridLevel> levels = make_levels(s.radius);
   NeighbourList list(0.2);
+  // The engine's order (spatial_order): the packing returns the spheres in input order, whose
+  // neighbours are anywhere in memory.
+  spatial_order(s, levels, s.scale, list.skin_factor());
   const auto b0 = std::chrono::steady_clock::now();
   const int builds = 10;
   for (int b = 0; b < builds; ++b) list.build(s, levels, threads);

@@ -1,10 +1,12 @@
 #include "kernels/neighbour_list.hpp"
 
 #include <omp.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 
 #include "kernels/parallel.hpp"
 
@@ -69,6 +71,30 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
   std::vector<std::int32_t> fill(level.cell_start.begin(), level.cell_start.end() - 1);
   for (std::size_t k = 0; k < count; ++k)
     level.members[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell[k])]++)] = static_cast<std::int32_t>(level.begin + k);
+}
+
+void spatial_order(SphereState& s, const std::vector<GridLevel>& levels, double scale, double kappa) {
+  const std::size_t n = s.size();
+  std::vector<std::uint64_t> key(n);
+  for (std::size_t q = 0; q < levels.size(); ++q) {
+    const double cutoff = 2.0 * scale * levels[q].r_max * (1.0 + kappa);
+    const int m = std::max(1, std::min(1024, static_cast<int>(std::floor(1.0 / cutoff))));
+    for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) {
+      const std::uint64_t c = (static_cast<std::uint64_t>(cell_of(s.x[i], m)) * m + cell_of(s.y[i], m)) * m + cell_of(s.z[i], m);
+      key[i] = (static_cast<std::uint64_t>(q) << 40) | c;
+    }
+  }
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  // Keys are made unique by the index: the order is deterministic whatever the sort's schedule.
+  tbb::parallel_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b] || (key[a] == key[b] && a < b); });
+  auto permute = [&](auto& v) {
+    auto copy = v;
+    for (std::size_t k = 0; k < n; ++k) v[k] = copy[order[k]];
+  };
+  permute(s.x); permute(s.y); permute(s.z);
+  permute(s.vx); permute(s.vy); permute(s.vz);
+  permute(s.radius); permute(s.id);
 }
 
 

@@ -37,6 +37,10 @@ struct GridLevel {
 // Bins the spheres of one level into its periodic cell grid, cells ≥ 2·R_max + max_skin.
 void bin_level(const SphereState& s, GridLevel& level, double scale, double max_skin);
 
+// Orders the spheres of each level by cell of a grid of cells ≥ 2·R_max,q·(1 + κ) (cache
+// locality of the pair loops) and permutes all arrays; levels stay contiguous index ranges.
+void spatial_order(SphereState& s, const std::vector<GridLevel>& levels, double scale, double kappa);
+
 // Levels for radii already sorted ascending into factor-2 bands (empty bands dropped).
 std::vector<GridLevel> make_levels(const std::vector<double>& sorted_radius);
 
