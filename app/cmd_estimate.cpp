@@ -99,15 +99,6 @@ class FileLock {
   int fd_ = -1;
 };
 
-// Finished packings kept in a resume directory (its repRRRR_fractionFFFF.json records).
-int kept_packings(const fs::path& dir) {
-  int count = 0;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(dir, ec))
-    count += entry.path().filename().string().rfind("rep", 0) == 0 && entry.path().extension() == ".json";
-  return count;
-}
-
 struct SetupArgs {
   std::string mixture;
   std::size_t n = 50000;
@@ -469,7 +460,7 @@ void run_estimate(const EstimateArgs& a) {
       line.clear();
       const int status = 128 + interrupt_signal.load();  // as a shell reports a process ended by that signal
       if (o.resume_dir.empty()) throw Interrupted("interrupted: nothing was kept (--no-resume)", status);
-      throw Interrupted("interrupted: " + std::to_string(kept_packings(o.resume_dir)) + " finished packing(s) are kept in " +
+      throw Interrupted("interrupted: " + std::to_string(resume_record_count(o.resume_dir)) + " finished packing(s) are kept in " +
                             o.resume_dir.string() + "; run the same command again to resume from them",
                         status);
     }
@@ -509,8 +500,7 @@ void run_estimate(const EstimateArgs& a) {
   if (!r.setup.no_boundary)
     std::printf("systematic error, not in the ±: the Fuller glass-bead estimates of this engine lie above the measured densities by 0.5 to 2.3 "
                 "points at N = 50 000, Fuller1 and Fuller3 by 0.25 and 1.0 at N = 10^6 (with --accuracy fast the three by 0.1 to 0.9) "
-                "(bench/README.md; docs/method.md, "
-                "\"Choosing N\")\n");
+                "(bench/README.md; docs/method.md, \"Choosing N\")\n");
   std::printf("packings: %d packed, %d aborted, %d skipped, %d resumed; time saved by skip/abort ≈ %.1f s; packing %.1f s, total %.1f s\n", r.packed,
               r.aborted, r.skipped, r.resumed, r.seconds_saved, r.packing_seconds,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

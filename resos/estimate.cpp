@@ -235,6 +235,18 @@ std::filesystem::path resume_record_path(const std::filesystem::path& dir, int r
   return dir / name;
 }
 
+int resume_record_count(const std::filesystem::path& dir) {
+  int count = 0, repetition = 0, fraction = 0;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    // Exactly a record's name: not inputs.json, the lock, or a record's temporary file.
+    const std::string name = entry.path().filename().string();
+    count += std::sscanf(name.c_str(), "rep%d_fraction%d", &repetition, &fraction) == 2 &&
+             name == resume_record_path({}, repetition, fraction).string();
+  }
+  return count;
+}
+
 json resume_inputs(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o) {
   json fractions = json::array();
   for (const auto& f : setup.fraction) fractions.push_back({f.lower, f.upper, f.empty ? 0.0 : f.window_upper});

@@ -10,9 +10,9 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
-#include <stdexcept>
 #include <functional>
 #include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -170,6 +170,8 @@ nlohmann::json resume_inputs(const NumberDistribution& psd, const Setup& setup, 
 std::string fingerprint(const nlohmann::json& inputs);
 // Where the result of (repetition, fraction) is kept in a resume directory.
 std::filesystem::path resume_record_path(const std::filesystem::path& dir, int repetition, int fraction);
+// Finished packings kept in a resume directory (records named as resume_record_path names them).
+int resume_record_count(const std::filesystem::path& dir);
 
 // JSON of DESIGN §11. Estimate: `estimate.mean`, `estimate.stderr` (null for R = 1),
 // `fractions_effective`, `seconds`, and `fractions`: one entry per (repetition, fraction), in

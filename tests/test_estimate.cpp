@@ -319,9 +319,11 @@ TEST_CASE("estimate: a raised stop flag interrupts the run, keeping the finished
     interrupted.stop = &stop;
     interrupted.stop_on_call = 2;  // the flag goes up during the second packing, which is lost
     CHECK_THROWS_AS((void)estimate(psd, setup, o, locked_hooks_of(interrupted, engine_mutex)), EstimateInterrupted);
-    int kept = 0;
-    for (const auto& entry : fs::directory_iterator(o.resume_dir)) kept += entry.path().filename().string().rfind("rep", 0) == 0;
-    CHECK(kept == 1);
+    CHECK(resume_record_count(o.resume_dir) == 1);
+    std::ofstream(o.resume_dir / "rep0000_fraction0002.json.tmp1234") << "{";  // a record being written
+    std::ofstream(o.resume_dir / "lock");
+    CHECK(resume_record_count(o.resume_dir) == 1);  // counts records only
+    fs::remove(o.resume_dir / "rep0000_fraction0002.json.tmp1234");
     CHECK(interrupted.calls <= 3);  // at most the other job's packing in flight began after the flag
 
     stop = false;
@@ -699,8 +701,7 @@ TEST_CASE("cli: an interrupted estimate keeps the finished packings in .resos-re
   CHECK(!fs::exists(dir / "a.json"));  // no result under the final name
   REQUIRE(fs::exists(dir / ".resos-resume"));
   int kept = 0;
-  for (const auto& sub : fs::directory_iterator(dir / ".resos-resume"))
-    for (const auto& entry : fs::directory_iterator(sub.path())) kept += entry.path().filename().string().rfind("rep", 0) == 0;
+  for (const auto& sub : fs::directory_iterator(dir / ".resos-resume")) kept += resume_record_count(sub.path());
   CHECK(kept >= 1);
 
   // The same command resumes, completes and removes the automatic directory; the estimate is
