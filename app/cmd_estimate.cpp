@@ -46,13 +46,15 @@ using json = nlohmann::json;
 // directory); a second one ends the process at once.
 std::atomic<bool> interrupt_requested{false};
 std::atomic<int> interrupt_signal{0};
-static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free, "stored from a signal handler");
+constexpr int interrupt_signals[2] = {SIGINT, SIGTERM};
+std::atomic<bool> interrupt_handled[2];  // on_interrupt is installed for interrupt_signals[k]
+static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free, "used in a signal handler");
 
 extern "C" void on_interrupt(int signal_number) {
   interrupt_signal.store(signal_number);
   interrupt_requested.store(true);
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+  for (std::size_t k = 0; k < 2; ++k)  // the next one ends the process; ignored ones stay ignored
+    if (interrupt_handled[k].load()) std::signal(interrupt_signals[k], SIG_DFL);
 }
 
 // on_interrupt for SIGINT and SIGTERM while an estimate runs, the previous handlers afterwards.
@@ -62,18 +64,21 @@ class InterruptHandler {
   InterruptHandler() {
     interrupt_requested.store(false);
     for (std::size_t k = 0; k < 2; ++k) {
-      previous_[k] = std::signal(signals_[k], on_interrupt);
-      if (previous_[k] == SIG_IGN) std::signal(signals_[k], SIG_IGN);
+      previous_[k] = std::signal(interrupt_signals[k], on_interrupt);
+      if (previous_[k] == SIG_IGN) std::signal(interrupt_signals[k], SIG_IGN);
+      interrupt_handled[k].store(previous_[k] != SIG_IGN);
     }
   }
   ~InterruptHandler() {
-    for (std::size_t k = 0; k < 2; ++k) std::signal(signals_[k], previous_[k]);
+    for (std::size_t k = 0; k < 2; ++k) {
+      interrupt_handled[k].store(false);
+      std::signal(interrupt_signals[k], previous_[k]);
+    }
   }
   InterruptHandler(const InterruptHandler&) = delete;
   InterruptHandler& operator=(const InterruptHandler&) = delete;
 
  private:
-  static constexpr int signals_[2] = {SIGINT, SIGTERM};
   void (*previous_[2])(int) = {SIG_DFL, SIG_DFL};
 };
 
