@@ -47,23 +47,21 @@ for s in $sections; do
       run fuller3-m6 estimate examples/fuller3.toml --n 50000 --fractions 6 --active-share 0.51 --repeat 3 --seed 1
       run fuller3-m10 estimate examples/fuller3.toml --n 50000 --fractions 10 --active-share 0.51 --repeat 3 --seed 1
       run fuller3-per-class estimate examples/fuller3.toml --n 50000 --fraction-per-class --repeat 3 --seed 1 ;;
-    fuller_1e6|fuller3_1e6) # RESOS at N = 10^6 with the direct packing's preset (fast): the Fuller errors without most of the small box,
-                   # and the method against the direct packing at equal N. fuller3_1e6: Fuller3 only; fuller_1e6: FULLER_1E6
-                   # (default fuller1 fuller2). REPEAT_1E6=2 adds a repetition through the resume directories.
-      mixes=${FULLER_1E6:-fuller1 fuller2}; [ "$s" = fuller3_1e6 ] && mixes=fuller3
+    fuller_1e6|fuller3_1e6|fuller_1e6_standard) # RESOS at N = 10^6: the Fuller errors without most of the small box, and the method
+                   # against the direct packing at equal N. Preset fast (the direct packing's), or standard for fuller_1e6_standard.
+                   # Mixtures: fuller3_1e6 Fuller3; fuller_1e6 FULLER_1E6 (default fuller1 fuller2); fuller_1e6_standard
+                   # FULLER_1E6_STANDARD (default fuller3; 35 min here). REPEAT_1E6=2 adds a repetition through the resume directories.
+      acc=fast; mixes=${FULLER_1E6:-fuller1 fuller2}
+      [ "$s" = fuller3_1e6 ] && mixes=fuller3
+      [ "$s" = fuller_1e6_standard ] && acc=standard && mixes=${FULLER_1E6_STANDARD:-fuller3}
       for m in $mixes; do
-        run $m-n1000000-fast estimate examples/$m.toml --n 1000000 --fractions 6 --active-share 0.51 --seed 1 --accuracy fast --repeat ${REPEAT_1E6:-1} \
-          --resume "/tmp/resos-resume-$m-1e6-fast"
+        run $m-n1000000-$acc estimate examples/$m.toml --n 1000000 --fractions 6 --active-share 0.51 --seed 1 --accuracy $acc --repeat ${REPEAT_1E6:-1} \
+          --resume "/tmp/resos-resume-$m-1e6-$acc"
       done ;;
     convergence)   # time against error: N and m on Fuller3
       for n in 10000 50000 200000; do run "fuller3-n$n" estimate examples/fuller3.toml --n $n --fractions 6 --active-share 0.51 --repeat 3 --seed 1; done ;;
     preset_n)      # fast against standard as N grows: Fuller3 at 2·10^5 with the fast preset (seed 1: the samples of the standard run's repetitions)
       run fuller3-n200000-fast estimate examples/fuller3.toml --n 200000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-1} --seed 1 --accuracy fast ;;
-    fuller_1e6_standard) # RESOS at 10^6 with the standard preset (the 10^6 runs above are fast), one repetition; FULLER_1E6_STANDARD lists the mixtures (Fuller3: 35 min here)
-      for m in ${FULLER_1E6_STANDARD:-fuller3}; do
-        run $m-n1000000-standard estimate examples/$m.toml --n 1000000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-1} --seed 1 \
-          --resume /tmp/resos-resume-$m-1e6-standard
-      done ;;
     window)        # the boundary window's effect: d_max/L limit on Fuller2 and Fuller3 (N = 50 000) and the wide mixture (N = 20 000)
       for lim in 0.25 0.3 0.4 0.45; do for m in fuller2 fuller3; do
         run "$m-window$lim" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --dmax-over-l $lim --repeat ${REPEAT:-1} --seed 1
