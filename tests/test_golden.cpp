@@ -1,0 +1,153 @@
+// Behaviour kept through refactoring: fixed seeds give the packings and the estimate recorded
+// at commit a1dd5a2 (before the engine object and the estimate loop), to the last bit. The
+// reference values depend on whether the compiler contracts a·b + c into FMA instructions
+// (-march=native on an FMA machine) or not (the portable and the sanitizer builds), so there
+// are two sets. A deliberate change of the engine's results re-records them and says so.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "io/json_file.hpp"
+#include "io/mixture_file.hpp"
+#include "kernels/packing.hpp"
+#include "resos/fraction_sample.hpp"
+#include "resos/mixture.hpp"
+#include "resos/setup.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace resos;
+
+namespace {
+
+#if defined(__FMA__)
+constexpr bool fma_build = true;
+#else
+constexpr bool fma_build = false;
+#endif
+
+// 64-bit FNV-1a over the bytes of the centres, x then y then z.
+std::uint64_t position_hash(const kernels::Packing& p) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const auto* a : {&p.x, &p.y, &p.z})
+    for (double v : *a) {
+      unsigned char b[sizeof v];
+      std::memcpy(b, &v, sizeof v);
+      for (unsigned char c : b) h = (h ^ c) * 1099511628211ULL;
+    }
+  return h;
+}
+
+struct Golden {
+  double packing_density;
+  long steps;
+  std::uint64_t hash;
+};
+
+void check_golden(const kernels::Packing& p, const Golden& fma, const Golden& plain) {
+  const Golden& g = fma_build ? fma : plain;
+  char line[160];
+  std::snprintf(line, sizeof line, "{%a, %ld, 0x%016llxULL}", p.packing_density, p.steps,
+                static_cast<unsigned long long>(position_hash(p)));
+  CAPTURE(line);  // the values to paste when re-recording
+  CHECK(p.packing_density == g.packing_density);
+  CHECK(p.steps == g.steps);
+  CHECK(position_hash(p) == g.hash);
+}
+
+kernels::PackingOptions standard(std::uint64_t seed) {
+  kernels::PackingOptions o;
+  o.seed = seed;
+  o.threads = 1;
+  kernels::apply_accuracy(o, kernels::Accuracy::standard);
+  return o;
+}
+
+// Radii with relative standard deviation `delta` (log-normal, mean 1).
+std::vector<double> lognormal(std::size_t n, double delta, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const double s = std::sqrt(std::log(1.0 + delta * delta));
+  std::normal_distribution<double> g(0.0, s);
+  std::vector<double> d(n);
+  for (auto& x : d) x = std::exp(g(rng) - 0.5 * s * s);
+  return d;
+}
+
+// Log-uniform diameters on [1/ratio, 1] (number density ∝ 1/d), stratified.
+std::vector<double> log_uniform(std::size_t n, double ratio, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> d(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = (static_cast<double>(i) + u(rng)) / static_cast<double>(n);
+    d[i] = std::pow(ratio, r) / ratio;
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("golden: monodisperse 10^4, standard preset, seed 1") {
+  const auto p = kernels::pack(std::vector<double>(10000, 1.0), standard(1));
+  check_golden(p, {0x1.48a820b73016dp-1, 3794, 0x84d1933228a98d1cULL}, {0x1.48aaca7b13731p-1, 3327, 0x90bd411bf8d1fed2ULL});
+}
+
+TEST_CASE("golden: log-normal 0.3 10^4, standard preset, seed 2") {
+  const auto p = kernels::pack(lognormal(10000, 0.3, 7), standard(2));
+  check_golden(p, {0x1.5475d5e513a92p-1, 3161, 0x7fa98122f33de855ULL}, {0x1.545f7771dda6fp-1, 3407, 0xa2473e5e7abb0ca0ULL});
+}
+
+TEST_CASE("golden: size ratio 1000 (log-uniform) 2·10^4, standard preset, seed 3") {
+  const auto p = kernels::pack(log_uniform(20000, 1000.0, 9), standard(3));
+  check_golden(p, {0x1.59d69a55eb4b2p-1, 6123, 0x08e2a1ef539cc425ULL}, {0x1.59aa2938ab2c9p-1, 3530, 0xdbfa6880b1c05775ULL});
+}
+
+TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0.51), standard preset") {
+  const Mixture mixture = io::read_mixture_file(fs::path(RESOS_SOURCE_DIR) / "examples/fuller3.toml");
+  const NumberDistribution psd = number_distribution(mixture);
+  SetupOptions o;
+  o.n = 10000;
+  o.fractions = 6;
+  o.active_share = 0.51;
+  const Setup setup = make_setup(psd, o);
+  const FractionSetup& f1 = *setup.nonempty().front();
+  const FractionSample sample = make_fraction_sample(psd, f1, o.n, sampling_offset(1, 0, f1.index));
+  const auto p = kernels::pack(sample.diameter, standard(packing_seed(1, 0, f1.index)));
+  check_golden(p, {0x1.7120cf87b85e2p-1, 8647, 0x5d75ec732be22cabULL}, {0x1.719b4322bca01p-1, 8746, 0x632eb2ae3083ad0aULL});
+}
+
+TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, one thread)") {
+  const resos_test::TempDir tmp("golden_wide");
+  const fs::path& dir = tmp.path;
+  const fs::path json = dir / "wide.json";
+  const std::string cmd = std::string(RESOS_BINARY) + " estimate " + RESOS_SOURCE_DIR +
+                          "/examples/concrete_wide.toml --n 5000 --seed 4 --threads 1 --accuracy fast --no-resume --quiet --json " +
+                          json.string() + " > " + (dir / "out.txt").string() + " 2>&1";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  const nlohmann::json j = io::read_json_file(json);
+  const double mean = j.at("estimate").at("mean").get<double>();
+  std::uint64_t h = 1469598103934665603ULL;  // FNV-1a over every fraction's container volume
+  for (const auto& f : j.at("fractions")) {
+    const double c = f.at("container").get<double>();
+    unsigned char b[sizeof c];
+    std::memcpy(b, &c, sizeof c);
+    for (unsigned char x : b) h = (h ^ x) * 1099511628211ULL;
+  }
+  char line[120];
+  std::snprintf(line, sizeof line, "{%a, 0x%016llxULL}", mean, static_cast<unsigned long long>(h));
+  CAPTURE(line);
+  const double golden_mean = fma_build ? 0x1.e530911a9fa8bp-1 : 0x1.e5a3c62e7dc5cp-1;
+  const std::uint64_t golden_hash = fma_build ? 0xfb5f0013198a6618ULL : 0x14c7686223779e25ULL;
+  CHECK(mean == golden_mean);
+  CHECK(h == golden_hash);
+}
