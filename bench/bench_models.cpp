@@ -1,7 +1,7 @@
-// bench_models: the analytical models for the six glass-bead mixtures of validation/, beside the
+// bench_models: the analytical models for the six glass-bead mixtures of data/validation/, beside the
 // measured packing densities, for K = 4.1, 9 and ∞. Reads the CSVs directly (no mixture files).
 //
-//   build-models/bench/bench_models [VALIDATION_DIR]     (default: ../shared/validation of the tree)
+//   build-models/bench/bench_models [VALIDATION_DIR]     (default: data/validation of the tree)
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -43,7 +43,7 @@ std::vector<std::vector<std::string>> read_csv(const std::filesystem::path& file
 
 int main(int argc, char** argv) {
   const std::filesystem::path dir =
-      argc > 1 ? std::filesystem::path(argv[1]) : std::filesystem::path(__FILE__).parent_path() / "../../shared/validation";
+      argc > 1 ? std::filesystem::path(argv[1]) : std::filesystem::path(__FILE__).parent_path() / "../data/validation";
   try {
     std::map<double, double> eigen;  // diameter → measured eigen-density
     for (const auto& r : read_csv(dir / "glass_beads_eigen_density.csv")) eigen[std::stod(r.at(0))] = std::stod(r.at(1));

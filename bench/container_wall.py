@@ -2,7 +2,7 @@
 """How much of the Fuller estimates' error the laboratory container's walls could explain, at most.
 
 The engine packs a periodic cube: a bulk without walls. The measured densities of the glass
-beads (validation/) come from a container whose walls loosen a layer of beads along them; the
+beads (data/validation/) come from a container whose walls loosen a layer of beads along them; the
 eigen-densities show it: the 10 mm beads pack at 0.591 alone, the 0.44 mm beads at 0.645.
 
 First-order wall layer: a layer of thickness ∝ d along the walls of a container of fixed size
@@ -33,7 +33,7 @@ def read_csv(path):
 def main():
     here = os.path.dirname(os.path.abspath(__file__))
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--validation", default=os.path.join(here, "..", "..", "shared", "validation"))
+    ap.add_argument("--validation", default=os.path.join(here, "..", "data", "validation"))
     ap.add_argument("--results", default=os.path.join(here, "results"))
     ap.add_argument("--bulk", type=float, default=0.64162,
                     help="the engine's monodisperse density (bench/README.md, accuracy: N = 10^4, seeds 1-5)")

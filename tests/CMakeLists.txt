@@ -4,7 +4,6 @@ add_executable(resos_tests main.cpp ${RESOS_TEST_SOURCES})
 target_link_libraries(resos_tests PRIVATE resos_io resos_models resos_method resos_kernels doctest::doctest TBB::tbb)
 target_compile_definitions(resos_tests PRIVATE
   RESOS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  RESOS_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
   RESOS_BINARY="$<TARGET_FILE:resos>")
 add_dependencies(resos_tests resos)
 include(doctest)

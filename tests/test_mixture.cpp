@@ -521,7 +521,7 @@ TEST_CASE("mixture: every example parses and discretises") {
 }
 
 TEST_CASE("mixture: glass-bead examples match the validation data") {
-  // independent reader of validation/glass_beads_*.csv
+  // independent reader of data/validation/glass_beads_*.csv
   auto rows = [](const fs::path& p) {
     std::vector<std::vector<std::string>> out;
     std::ifstream in(p);
@@ -538,7 +538,7 @@ TEST_CASE("mixture: glass-bead examples match the validation data") {
     }
     return out;
   };
-  const fs::path val = fs::path(RESOS_SHARED_DIR) / "validation";
+  const fs::path val = fs::path(RESOS_SOURCE_DIR) / "data" / "validation";
   std::map<double, double> eigen;
   for (const auto& r : rows(val / "glass_beads_eigen_density.csv")) eigen[std::stod(r[0])] = std::stod(r[1]);
   std::map<std::string, std::vector<std::pair<double, double>>> comp;

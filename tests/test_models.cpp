@@ -290,7 +290,7 @@ TEST_CASE("models: model classes from size classes") {
 }
 
 TEST_CASE("models: the glass-bead mixtures, ordering of the models") {
-  // Fuller3 of validation/glass_beads_composition.csv with its measured eigen-densities.
+  // Fuller3 of data/validation/glass_beads_composition.csv with its measured eigen-densities.
   const std::vector<ModelClass> c = {cls(0.444, 20.56, 0.64476), cls(0.940, 9.78, 0.65943), cls(1.552, 8.74, 0.64879),
                                      cls(2.963, 15.09, 0.64315), cls(6.003, 23.18, 0.62562), cls(10.022, 22.66, 0.59147)};
   const ModelResults r41 = eval(c, 4.1), r9 = eval(c, 9.0), rinf = eval(c, inf);
@@ -386,7 +386,7 @@ TEST_CASE("models: simulated eigen-densities, one packing per class shape, cache
 
 #ifdef RESOS_SOURCE_DIR
 TEST_CASE("models: the glass-bead examples give the models of the validation CSVs") {
-  // examples/*.toml carry the compositions and eigen-densities of shared/validation/.
+  // examples/*.toml carry the compositions and eigen-densities of data/validation/.
   struct Case {
     const char* file;
     std::vector<ModelClass> classes;
