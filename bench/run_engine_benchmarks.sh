@@ -32,7 +32,7 @@ for s in $sections; do
       # the annealed settle on and off: log-normal 0.3 and the Fuller1 glass-bead PSD (4 sizes by volume)
       for seed in 1 2 3; do for d in lognormal:0.3 classes:0.444/37.95,0.940/18.06,1.552/16.13,2.963/27.86; do
         for a in on off; do timed "$f" "$engine" --n 10000 --dist $d --seed $seed --anneal $a; done; done; done ;;
-    law)           # the contact law: weighted (default) against DESIGN §9's plain law, standard protocol
+    law)           # the contact law: weighted (default) against the plain law U = Σ δ² (docs/engine.md, "Forces"), standard protocol
       for seed in 1 2 3; do for d in lognormal:0.3 numpow:100:1 classes:0.444/37.95,0.940/18.06,1.552/16.13,2.963/27.86 classes:1/38.86,6.4/61.14; do
         for l in weighted plain; do timed "$f" "$engine" --n 10000 --dist $d --seed $seed --law $l; done; done; done
       for l in weighted plain; do  # Fuller3's six bead sizes (size ratio 23)

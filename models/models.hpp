@@ -1,5 +1,5 @@
 #pragma once
-// Analytical packing models (DESIGN §10), computed beside the RESOS simulation from the
+// Analytical packing models (docs/models.md), computed beside the RESOS simulation from the
 // mixture's size classes and each class's eigen-density (its packing density alone):
 //
 //   CPM   de Larrard's compressible packing model (de Larrard 1999, "Concrete Mixture

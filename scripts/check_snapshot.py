@@ -293,7 +293,7 @@ def analyse(path, frame, brute_force_limit):
     v_boundary = float(sphere_volume[~is_active].sum())
     overlap, pair, search = max_overlap(pos, r, box, brute_force_limit)
     d_max = 2.0 * float(r.max())
-    # The minimum image finds every contact only while R_i + R_j < L/2 (DESIGN §9).
+    # The minimum image finds every contact only while R_i + R_j < L/2 (docs/engine.md, "Errors").
     min_image_valid = bool(d_max < 0.5 * float(box.min()))
     if not min_image_valid:
         sys.stderr.write("check_snapshot: warning: d_max = %g >= L/2 = %g: overlaps with further images are not seen\n"

@@ -1,4 +1,4 @@
-// Mixture files and their discretisation (DESIGN §2): conversions mass → volume → number,
+// Mixture files and their discretisation (docs/mixture-format.md): conversions mass → volume → number,
 // each PSD law, CSV import, every class of bad input, and the shipped examples.
 #include <doctest/doctest.h>
 
