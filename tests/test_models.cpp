@@ -1,6 +1,5 @@
 // Analytical packing models (models/models.hpp): identities on known values, limits, symmetry,
 // curve shape, bad input, and the `resos models` command end to end.
-#include <unistd.h>
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -10,7 +9,6 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -20,6 +18,7 @@
 #include "models/models.hpp"
 #include "io/mixture_file.hpp"
 #include "resos/mixture.hpp"
+#include "tests/test_support.hpp"
 
 using resos::models::evaluate_models;
 using resos::models::ModelClass;
@@ -45,14 +44,11 @@ ModelResults eval(const std::vector<ModelClass>& c, double K = 9.0) {
 }
 
 std::string run_command(const std::string& command, int& status) {
-  // One file per process: ctest runs the test cases in parallel processes.
-  const std::string out_file =
-      (std::filesystem::temp_directory_path() / ("resos_test_models_out." + std::to_string(::getpid()) + ".txt")).string();
+  // A folder of its own: ctest runs the test cases in parallel processes.
+  const resos_test::TempDir scratch("models_out");
+  const std::string out_file = (scratch.path / "out.txt").string();
   status = std::system((command + " > " + out_file + " 2>&1").c_str());
-  std::ifstream in(out_file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return resos_test::read_text(out_file);
 }
 
 }  // namespace
@@ -346,8 +342,8 @@ TEST_CASE("models: size-range sample for simulated eigen-densities") {
 
 TEST_CASE("models: simulated eigen-densities, one packing per class shape, cached on disk") {
   namespace fs = std::filesystem;
-  const fs::path cache = fs::temp_directory_path() / "resos_test_models_cache";
-  fs::remove_all(cache);
+  const resos_test::TempDir scratch("models_cache");  // unique: suites may run side by side
+  const fs::path cache = scratch.path / "cache";
   resos::models::EigenSimulationOptions so;
   so.n = 200;
   so.seed = 3;
@@ -381,7 +377,6 @@ TEST_CASE("models: simulated eigen-densities, one packing per class shape, cache
   resos::models::simulate_eigen_densities(partial, sim2, false);
   CHECK(*partial[0].eigen_density == 0.61);
   CHECK(*partial[1].eigen_density == *c[0].eigen_density);
-  fs::remove_all(cache);
 }
 
 #ifdef RESOS_SOURCE_DIR
@@ -428,9 +423,8 @@ TEST_CASE("models: the glass-bead examples give the models of the validation CSV
 #ifdef RESOS_BINARY
 TEST_CASE("models: resos models command, JSON and errors") {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / "resos_test_models";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const resos_test::TempDir scratch("models_cli");
+  const fs::path& dir = scratch.path;
   const fs::path mix = dir / "bidisperse.toml";
   {
     std::ofstream out(mix);
@@ -490,6 +484,5 @@ TEST_CASE("models: resos models command, JSON and errors") {
   // bad K
   run_command(std::string(RESOS_BINARY) + " models " + mix.string() + " --K -2", status);
   CHECK(status != 0);
-  fs::remove_all(dir);
 }
 #endif
