@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "test_states.hpp"
+#include "kernels/engine.hpp"
 #include "kernels/fire.hpp"
 #include "kernels/forces.hpp"
 #include "kernels/neighbour_list.hpp"
@@ -268,65 +269,65 @@ TEST_CASE("forces: FIRE, a dilute overlapping state relaxes to overlap-free") {
     CAPTURE(threads);
     std::vector<double> r(600);
     for (std::size_t k = 0; k < r.size(); ++k) r[k] = k % 3 == 0 ? 1.4 : 1.0;
-    Setup w(random_state_at(r, 0.45, 131), threads);
-    const double u0 = brute_energy(w.s).energy;
+    Engine e(random_state_at(r, 0.45, 131), threads, DevicePlan{});
+    const double u0 = brute_energy(e.state()).energy;
     REQUIRE(u0 > 0);
-    FireMinimiser fire(FireParameters{}, threads);
+    FireMinimiser fire(e);
     long ticks = 0;
-    const RelaxResult res = fire.relax(w.s, w.levels, w.list, w.forces, 1e-4, 20000,
-                                       [&](const ForceSums& sums, long) { ++ticks; CHECK(std::isfinite(sums.energy)); });
+    const RelaxResult res = fire.relax({1e-4, 20000}, [&](const ForceSums& sums, long) { ++ticks; CHECK(std::isfinite(sums.energy)); });
     CHECK(res.outcome == RelaxOutcome::valid);
     CHECK(res.steps > 0);
     CHECK(res.sums.max_overlap <= 1e-4);
     CHECK(ticks >= 1);
     // Independently: brute force over all pairs, and positions stay in the unit cube.
-    CHECK(brute_energy(w.s).max_overlap <= 1e-4);
-    for (std::size_t i = 0; i < w.s.size(); ++i) {
-      CHECK((w.s.x[i] >= 0 && w.s.x[i] < 1 && w.s.y[i] >= 0 && w.s.y[i] < 1 && w.s.z[i] >= 0 && w.s.z[i] < 1));
+    const SphereState& s = e.state();
+    CHECK(brute_energy(s).max_overlap <= 1e-4);
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      CHECK((s.x[i] >= 0 && s.x[i] < 1 && s.y[i] >= 0 && s.y[i] < 1 && s.z[i] >= 0 && s.z[i] < 1));
     }
   }
 }
 
 TEST_CASE("forces: FIRE, far above jamming the relaxation reports jammed, with finite state") {
-  Setup w(random_state_at(std::vector<double>(400, 1.0), 0.85, 141));
-  FireMinimiser fire(FireParameters{}, 1);
-  const RelaxResult res = fire.relax(w.s, w.levels, w.list, w.forces, 1e-4, 50000, {});
+  Engine e(random_state_at(std::vector<double>(400, 1.0), 0.85, 141), 1, DevicePlan{});
+  FireMinimiser fire(e);
+  const RelaxResult res = fire.relax({1e-4, 50000});
   CHECK(res.outcome == RelaxOutcome::jammed);
   CHECK(res.sums.max_overlap > 1e-4);
   CHECK(res.steps < 50000);
   // Jammed: a mechanically balanced state with overlaps left, so the energy is well above zero.
-  const Brute b = brute_energy(w.s);
+  const Brute b = brute_energy(e.state());
   CHECK(b.energy == doctest::Approx(res.sums.energy).epsilon(1e-6));
-  CHECK(all_finite(w.s.x));
-  CHECK(all_finite(w.s.vx));
+  CHECK(all_finite(e.state().x));
+  CHECK(all_finite(e.state().vx));
 }
 
 TEST_CASE("forces: FIRE, step limit and the control callback") {
   SUBCASE("a step limit stops the run") {
-    Setup w(random_state_at(std::vector<double>(300, 1.0), 0.6, 151));
-    FireMinimiser fire(FireParameters{}, 1);
-    const RelaxResult res = fire.relax(w.s, w.levels, w.list, w.forces, 1e-12, 10, {});
+    Engine e(random_state_at(std::vector<double>(300, 1.0), 0.6, 151), 1, DevicePlan{});
+    FireMinimiser fire(e);
+    const RelaxResult res = fire.relax({1e-12, 10});
     CHECK(res.outcome == RelaxOutcome::step_limit);
     CHECK(res.steps == 10);
   }
   SUBCASE("control may grow the spheres and stop the run") {
-    Setup w(random_state_at(std::vector<double>(300, 1.0), 0.3, 152));
-    FireMinimiser fire(FireParameters{}, 1);
-    const double scale0 = w.s.scale;
+    Engine e(random_state_at(std::vector<double>(300, 1.0), 0.3, 152), 1, DevicePlan{});
+    FireMinimiser fire(e);
+    const double scale0 = e.state().scale;
     long calls = 0;
     // Grow by 0.05 % per step for 200 steps (φ 0.3 → 0.4), then stop at the first valid state.
-    const RelaxResult res = fire.relax(
-        w.s, w.levels, w.list, w.forces, 1e-4, 100000, {}, 0.0, [&](const ForceSums& sums, long step) {
-          ++calls;
-          if (step >= 200 && sums.max_overlap <= 1e-4) return false;
-          if (step < 200) w.s.scale *= 1.0005;
-          return true;
-        });
+    const auto control = [&](const ForceSums& sums, long step) {
+      ++calls;
+      if (step >= 200 && sums.max_overlap <= 1e-4) return false;
+      if (step < 200) e.state().scale *= 1.0005;
+      return true;
+    };
+    const RelaxResult res = fire.drive(100000, control, [](const ForceSums&, long) {});
     CHECK(res.outcome == RelaxOutcome::valid);
     CHECK(calls == res.steps + 1);
-    CHECK(w.s.scale > scale0 * 1.05);
+    CHECK(e.state().scale > scale0 * 1.05);
     // The list followed the growth: no contact missed at the final scale.
-    CHECK(brute_energy(w.s).max_overlap <= 1e-4);
-    CHECK(res.sums.max_overlap == doctest::Approx(brute_energy(w.s).max_overlap).epsilon(1e-9));
+    CHECK(brute_energy(e.state()).max_overlap <= 1e-4);
+    CHECK(res.sums.max_overlap == doctest::Approx(brute_energy(e.state()).max_overlap).epsilon(1e-9));
   }
 }

@@ -1,0 +1,90 @@
+#include "kernels/cpu_backend.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "kernels/parallel.hpp"
+
+namespace resos::kernels {
+
+FirePower CpuBackend::power(const SphereState& s) {
+  const std::size_t n = s.size();
+  const int T = threads_;
+  range_power_.resize(static_cast<std::size_t>(T));
+  const double *fx = forces_.fx().data(), *fy = forces_.fy().data(), *fz = forces_.fz().data();
+  const double* km = forces_.stiffness().data();
+  const double *vx = s.vx.data(), *vy = s.vy.data(), *vz = s.vz.data();
+#pragma omp parallel num_threads(T)
+  {
+    const int t = omp_get_thread_num();
+    const IndexRange r = static_range(n, t, T);
+    range_power_[static_cast<std::size_t>(t)] = fire_power_range(r.begin, r.end, fx, fy, fz, km, vx, vy, vz);
+  }
+  FirePower sum;
+  for (const FirePower& p : range_power_) {
+    sum.P += p.P;
+    sum.vv += p.vv;
+    sum.aa += p.aa;
+    sum.ff += p.ff;
+  }
+  return sum;
+}
+
+// The largest value of body(i) in each level, each thread over its static range; the maximum
+// does not depend on the order, so the ranges are combined as they come.
+template <class Body>
+void CpuBackend::level_max(std::size_t n, const std::vector<GridLevel>& levels, std::vector<double>& level_disp, Body body) {
+  const std::size_t nl = levels.size();
+  const int T = threads_;
+  range_disp_.assign(static_cast<std::size_t>(T) * nl, 0.0);
+#pragma omp parallel num_threads(T)
+  {
+    const int t = omp_get_thread_num();
+    const IndexRange r = static_range(n, t, T);
+    for (std::size_t q = 0; q < nl; ++q) {
+      const std::size_t b = std::max(r.begin, levels[q].begin), e = std::min(r.end, levels[q].end);
+      double m = 0;
+#pragma omp simd reduction(max : m)
+      for (std::size_t i = b; i < e; ++i) m = std::max(m, body(i));
+      range_disp_[static_cast<std::size_t>(t) * nl + q] = m;
+    }
+  }
+  combine_level_max(level_disp);
+}
+
+void CpuBackend::move(SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list, const FireMove& step,
+                      std::vector<double>& level_disp) {
+  const double *fx = forces_.fx().data(), *fy = forces_.fy().data(), *fz = forces_.fz().data();
+  const double* km = forces_.stiffness().data();
+  double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *pvx = s.vx.data(), *pvy = s.vy.data(), *pvz = s.vz.data();
+  const float *xr = list.x_ref().data(), *yr = list.y_ref().data(), *zr = list.z_ref().data();
+  level_max(s.size(), levels, level_disp, [=](std::size_t i) {
+    return fire_move_sphere(i, step, fx, fy, fz, km, px, py, pz, pvx, pvy, pvz, xr, yr, zr);
+  });
+}
+
+void CpuBackend::displacement(const SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list,
+                              std::vector<double>& level_disp) {
+  const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data();
+  const float *xr = list.x_ref().data(), *yr = list.y_ref().data(), *zr = list.z_ref().data();
+  level_max(s.size(), levels, level_disp, [=](std::size_t i) { return displacement2_sphere(i, px, py, pz, xr, yr, zr); });
+}
+
+void CpuBackend::rest(SphereState& s) {
+  double *vx = s.vx.data(), *vy = s.vy.data(), *vz = s.vz.data();
+  const std::size_t n = s.size();
+  for (std::size_t i = 0; i < n; ++i) rest_sphere(i, vx, vy, vz);
+}
+
+void CpuBackend::combine_level_max(std::vector<double>& level_disp) const {
+  const std::size_t nl = level_disp.size();
+  for (std::size_t q = 0; q < nl; ++q) {
+    double m = 0;
+    for (int t = 0; t < threads_; ++t) m = std::max(m, range_disp_[static_cast<std::size_t>(t) * nl + q]);
+    level_disp[q] = std::sqrt(m);
+  }
+}
+
+}  // namespace resos::kernels
