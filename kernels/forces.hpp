@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "kernels/neighbour_list.hpp"
+#include "kernels/parallel.hpp"
 #include "kernels/sphere_state.hpp"
 
 namespace resos::kernels {
@@ -17,7 +18,7 @@ struct ForceSums {
   double pair_force2 = 0;     // Σ_pairs |f_ij|², scale of the forces for the jamming test
 };
 
-// The overlap law of one pair (i, j) (DESIGN §9), from d = x_i − x_j wrapped to the minimum
+// The overlap law of one pair (i, j) (docs/engine.md, "Requirements"), from d = x_i − x_j wrapped to the minimum
 // image and σ = R_i + R_j: with δ = max(0, 1 − r/σ) the relative overlap and w_ij the pair's
 // weight, U_ij = w_ij·δ², F_i = 2·w_ij·δ/(σ r)·d = −F_j, and the contact stiffness 2·w_ij/σ².
 // Written once for the CPU and device kernels.
@@ -44,14 +45,9 @@ inline PairForce overlap_pair(double dx, double dy, double dz, double sigma, dou
 // radius and r_c the reference radius (SphereState::contact_radius): a harmonic contact whose
 // stiffness grows with the effective radius, |F| = 2w δ/σ ∝ R*·h for an overlap depth h.
 // Under a pressure p a sphere of radius r carries forces ∝ p r², so every pair deforms by about
-// the same relative amount, h/R* ∝ p, whatever its size: the growth control, which watches the
-// largest δ, then sees the whole packing. With the plain law (w = 1, F ∝ h/σ²) large spheres
-// are the softest and a pair of the largest is squeezed together by the small spheres around
-// it (δ ∝ σ³ at equal pressure): a six-class glass-bead PSD of size ratio 23 stalled at
-// φ = 0.53 with one such pair at the overlap bound and 99 % of the pairs far below it, and now
-// jams at 0.81. Equal spheres of radius r_c have w = 1, so monodisperse packings are unchanged.
-// (An overlap measured on the smaller sphere, h/(2 min R), made small spheres wedged between
-// large ones the stiffest and jammed a ratio-100 PSD at 0.60; docs/engine.md.)
+// the same relative amount, h/R* ∝ p, whatever its size, so the growth control, which watches
+// the largest δ, sees the whole packing (docs/engine.md, "Forces"; the plain law's failure on
+// broad samples is in docs/experiments.md). Equal spheres of radius r_c have w = 1.
 // inv_contact_radius3 = 1/r_c³, or 0 for the plain law (w = 1).
 inline double pair_weight(double ri, double rj, double inv_contact_radius3) {
   return inv_contact_radius3 > 0.0 ? 0.5 * ri * rj * (ri + rj) * inv_contact_radius3 : 1.0;
@@ -72,6 +68,12 @@ class ForceField {
   const std::vector<double>& stiffness() const { return km_; }
 
  private:
+  void size_buffers(std::size_t n, int threads);
+  // Thread t's pairs into its buffer (thread 0: the output); its sums.
+  ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
+  // Spheres r of every other thread's buffer added into the output, in thread order.
+  void reduce_buffers(IndexRange r, int threads);
+
   std::vector<double> fx_, fy_, fz_, km_;
   std::vector<std::vector<double>> bx_, by_, bz_, bm_;  // per-thread buffers (thread 0 writes fx_ directly)
 };

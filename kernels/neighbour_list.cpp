@@ -100,7 +100,51 @@ void spatial_order(SphereState& s, const std::vector<GridLevel>& levels, double 
 
 void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, int threads) {
   const std::size_t n = s.size();
-  const double scale = s.scale;
+  const std::size_t nl = levels.size();
+  adapt_skins(levels, s.scale);
+  for (std::size_t q = 0; q < nl; ++q) {
+    double widest = 0.0;
+    for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
+    bin_level(s, levels[q], s.scale, widest);
+  }
+  // Level of each sphere index (levels are contiguous ranges).
+  level_of_.resize(n);
+  for (std::size_t q = 0; q < nl; ++q)
+    for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) level_of_[i] = static_cast<int>(q);
+
+  // Chunks of spheres handed out dynamically (small spheres search every larger level, large
+  // ones only their own: equal sphere counts would leave one thread waiting), each into its own
+  // list, concatenated in chunk order: the list is the same whichever thread did which chunk.
+  // Chunk lists keep their capacity from build to build.
+  const std::size_t chunks = (n + kBuildChunk - 1) / kBuildChunk;
+  local_.resize(chunks);
+  // Counts go straight into offset_[i + 1], summed to offsets below (no scratch array).
+  offset_.assign(n + 1, 0);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
+    auto& out = local_[chunk];
+    out.clear();
+    for (std::size_t i = chunk * kBuildChunk; i < std::min(n, (chunk + 1) * kBuildChunk); ++i) {
+      const std::size_t before = out.size();
+      find_pairs(s, levels, i, out);
+      offset_[i + 1] = out.size() - before;
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
+  neighbour_.resize(offset_[n]);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk)
+    std::copy(local_[chunk].begin(), local_[chunk].end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[chunk * kBuildChunk]));
+  split_ = weighted_splits(offset_, threads);
+
+  x_ref_.assign(s.x.begin(), s.x.end());
+  y_ref_.assign(s.y.begin(), s.y.end());
+  z_ref_.assign(s.z.begin(), s.z.end());
+  scale_ref_ = s.scale;
+  ++builds_;
+}
+
+void NeighbourList::adapt_skins(const std::vector<GridLevel>& levels, double scale) {
   const std::size_t nl = levels.size();
   if (skin_.size() != nl * nl) {
     // Skin of pair (p, q), p ≤ q: 2κ·r_min,p to start with (caller's radius units).
@@ -111,10 +155,9 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
     steps_ = 0;
     tripped_ = false;
   }
-  // Adaptive skin: when the list lasts fewer than 8 steps, every pair of levels that used at
-  // least half its skin (large spheres, or small rattlers pushed by them, move further than a
-  // small sphere's skin) widens to what 8 steps at the speed just seen need, at least doubling,
-  // up to a cap set by what the wider skin costs in list length. Calm again, skins shrink back.
+  // When the list lasted fewer than 8 steps, every pair of levels that used at least half its
+  // skin widens to what 8 steps at the speed just seen need, at least doubling, up to a cap set
+  // by what the wider skin costs in list length. Calm again, skins shrink back.
   if (tripped_ && steps_ < 8) {
     for (std::size_t p = 0; p < nl; ++p) {
       // Dense levels (a jammed network: the skin's cost grows with its cube) may double their
@@ -136,91 +179,54 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
       }
     }
   } else if (steps_ >= 64) {
-    // Calm again: skins shrink back towards 2κ·R_min,p, shortening the lists.
     for (std::size_t p = 0; p < nl; ++p)
       for (std::size_t q = p; q < nl; ++q)
         skin_[p * nl + q] = std::max(2.0 * kappa_ * levels[p].r_min, 0.7 * skin_[p * nl + q]);
   }
   steps_ = 0;
   tripped_ = false;
-  for (std::size_t q = 0; q < nl; ++q) {
-    double widest = 0.0;
-    for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
-    bin_level(s, levels[q], scale, widest);
-  }
+}
 
-  // Level of each sphere index (levels are contiguous ranges).
-  std::vector<int>& level_of = level_of_;
-  level_of.resize(n);
-  for (std::size_t q = 0; q < levels.size(); ++q)
-    for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) level_of[i] = static_cast<int>(q);
-
-  // Chunks of spheres handed out dynamically (small spheres search every larger level, large
-  // ones only their own: equal sphere counts would leave one thread waiting), each into its own
-  // list, concatenated in chunk order: the list is the same whichever thread did which chunk.
-  // Chunk lists keep their capacity from build to build.
-  const std::size_t chunks = (n + kBuildChunk - 1) / kBuildChunk;
-  std::vector<std::vector<std::int32_t>>& local = local_;
-  local.resize(chunks);
-  // Counts go straight into offset_[i + 1], summed to offsets below (no scratch array).
-  offset_.assign(n + 1, 0);
+void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
+                               std::vector<std::int32_t>& out) const {
+  const std::size_t nl = levels.size();
+  const double scale = s.scale;
   const double* skin = skin_.data();
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
-    auto& out = local[chunk];
-    out.clear();
-    for (std::size_t i = chunk * kBuildChunk; i < std::min(n, (chunk + 1) * kBuildChunk); ++i) {
-      const std::size_t before = out.size();
-      const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
-      const std::size_t p = static_cast<std::size_t>(level_of[i]);
-      for (std::size_t q = p; q < nl; ++q) {
-        const GridLevel& level = levels[q];
-        const bool same = q == p;
-        const int m = level.cells;
-        // Cells within reach of i: the search radius is at most R_i + R_max,q + skin_pq,
-        // so usually 2 cells per dimension, not 3 (and 1 for small spheres in coarse levels).
-        const double reach = scale * (ri + level.r_max + skin[p * nl + q]);
-        int lo[3], span[3];
-        const double u[3] = {xi, yi, zi};
-        for (int a = 0; a < 3; ++a) {
-          lo[a] = static_cast<int>(std::floor((u[a] - reach) * m));
-          const int hi = static_cast<int>(std::floor((u[a] + reach) * m));
-          span[a] = std::min(hi - lo[a] + 1, m);
-        }
-        const auto next = [m](int c) { return c + 1 == m ? 0 : c + 1; };
-        const int b0 = wrap_any(lo[1], m), c0 = wrap_any(lo[2], m);
-        for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
-          for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb))
-            for (int c = 0, cc = c0; c < span[2]; ++c, cc = next(cc)) {
-              const int cell = (ca * m + cb) * m + cc;
-              for (std::int32_t k = level.cell_start[static_cast<std::size_t>(cell)];
-                   k < level.cell_start[static_cast<std::size_t>(cell) + 1]; ++k) {
-                const std::int32_t j = level.members[static_cast<std::size_t>(k)];
-                if (same && static_cast<std::size_t>(j) <= i) continue;
-                const double rj = s.radius[static_cast<std::size_t>(j)];
-                const double cut = scale * (ri + rj + skin[p * nl + q]);
-                const double dx = min_image(xi - s.x[static_cast<std::size_t>(j)]);
-                const double dy = min_image(yi - s.y[static_cast<std::size_t>(j)]);
-                const double dz = min_image(zi - s.z[static_cast<std::size_t>(j)]);
-                if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
-              }
-            }
-      }
-      offset_[i + 1] = out.size() - before;
+  const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
+  const std::size_t p = static_cast<std::size_t>(level_of_[i]);
+  for (std::size_t q = p; q < nl; ++q) {
+    const GridLevel& level = levels[q];
+    const bool same = q == p;
+    const int m = level.cells;
+    // Cells within reach of i: the search radius is at most R_i + R_max,q + skin_pq,
+    // so usually 2 cells per dimension, not 3 (and 1 for small spheres in coarse levels).
+    const double reach = scale * (ri + level.r_max + skin[p * nl + q]);
+    int lo[3], span[3];
+    const double u[3] = {xi, yi, zi};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = static_cast<int>(std::floor((u[a] - reach) * m));
+      const int hi = static_cast<int>(std::floor((u[a] + reach) * m));
+      span[a] = std::min(hi - lo[a] + 1, m);
     }
+    const auto next = [m](int c) { return c + 1 == m ? 0 : c + 1; };
+    const int b0 = wrap_any(lo[1], m), c0 = wrap_any(lo[2], m);
+    for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
+      for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb))
+        for (int c = 0, cc = c0; c < span[2]; ++c, cc = next(cc)) {
+          const int cell = (ca * m + cb) * m + cc;
+          for (std::int32_t k = level.cell_start[static_cast<std::size_t>(cell)];
+               k < level.cell_start[static_cast<std::size_t>(cell) + 1]; ++k) {
+            const std::int32_t j = level.members[static_cast<std::size_t>(k)];
+            if (same && static_cast<std::size_t>(j) <= i) continue;
+            const double rj = s.radius[static_cast<std::size_t>(j)];
+            const double cut = scale * (ri + rj + skin[p * nl + q]);
+            const double dx = min_image(xi - s.x[static_cast<std::size_t>(j)]);
+            const double dy = min_image(yi - s.y[static_cast<std::size_t>(j)]);
+            const double dz = min_image(zi - s.z[static_cast<std::size_t>(j)]);
+            if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
+          }
+        }
   }
-  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
-  neighbour_.resize(offset_[n]);
-#pragma omp parallel for schedule(static) num_threads(threads)
-  for (std::size_t chunk = 0; chunk < chunks; ++chunk)
-    std::copy(local[chunk].begin(), local[chunk].end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[chunk * kBuildChunk]));
-  split_ = weighted_splits(offset_, threads);
-
-  x_ref_.assign(s.x.begin(), s.x.end());
-  y_ref_.assign(s.y.begin(), s.y.end());
-  z_ref_.assign(s.z.begin(), s.z.end());
-  scale_ref_ = scale;
-  ++builds_;
 }
 
 bool NeighbourList::needs_rebuild(const std::vector<double>& displacement, double scale,

@@ -1,17 +1,21 @@
 #pragma once
-// Verlet neighbour list over a hierarchical periodic cell grid (DESIGN §9; Ogarko & Luding 2012).
+// Verlet neighbour list over a hierarchical periodic cell grid (Ogarko & Luding 2012;
+// docs/engine.md, "Neighbour search").
 //
 // Spheres are binned by radius into levels of factor-2 bands; each level has its own periodic
 // cell grid with cells at least as large as its largest pair cutoff. A pair (i, j) is found once:
 // from the smaller sphere's level looking into its own level (j > i) and every larger level,
-// 27 cells each. So a size ratio of 1000 costs ~10 levels, not 10^9 cells.
+// visiting only the cells within R_i + R_max,q + skin of the sphere (usually 2 per dimension).
+// So a size ratio of 1000 costs ~10 levels, not 10^9 cells.
 //
 // Storage is a compressed half list: the neighbours of i are neighbour[offset[i] .. offset[i+1]),
 // each pair once. The pair cutoff is σ_ij + skin_pq with σ_ij = R_i + R_j and a skin per pair
 // of levels p ≤ q, starting at 2κ·R_min,p: a skin tied to the smaller sphere keeps a large
-// sphere's list to the small spheres near its surface. Where large spheres move further than
-// that between builds, the pair's skin doubles (up to max(2κ·R_min,q, 4κ·R_min,p)), trading list length for
-// fewer rebuilds, and shrinks back once rebuilds are rare.
+// sphere's list to the small spheres near its surface. When a list lasts fewer than 8 steps,
+// every pair of levels that used half its skin widens it to what 8 steps at the speed seen
+// need (at least doubling), up to a cap set by list length: the larger level's own skin, 2×
+// the smaller's (8× for levels of < 5 % volume), or for a sparse level the skin that adds at
+// most 0.25 entries per sphere. Skins shrink back once rebuilds are rare.
 //
 // Rebuild rule: a pair of levels p ≤ q can have missed a contact only once
 // D_p + D_q + Δscale·(r_max,p + r_max,q) ≥ scale_b·skin_pq, with D the largest displacement
@@ -78,6 +82,12 @@ class NeighbourList {
   double skin_factor() const { return kappa_; }
 
  private:
+  // Skins of the level pairs for this build, from how far the last list's spheres moved.
+  void adapt_skins(const std::vector<GridLevel>& levels, double scale);
+  // Appends the neighbours j of sphere i (each pair once) within the cutoff.
+  void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
+                  std::vector<std::int32_t>& out) const;
+
   double kappa_;
   std::vector<std::size_t> offset_;
   std::vector<std::int32_t> neighbour_;

@@ -1,10 +1,10 @@
 #pragma once
-// The packing engine's entry point (DESIGN §9): jam a sample of spheres in a periodic cube.
+// The packing engine's entry point (docs/engine.md): jam a sample of spheres in a periodic cube.
 //
 // The caller gives diameters (any unit); the engine places the spheres at random, then
-// compresses and relaxes (FIRE) the soft-sphere overlap energy U = Σ (1 − r_ij/(R_i+R_j))²,
-// bisecting the density between overlap-free and jammed states until the gap is below
-// `density_tolerance`. The result is the densest valid state reached (max relative overlap
+// compresses and relaxes (FIRE) the soft-sphere overlap energy U = Σ w_ij (1 − r_ij/(R_i+R_j))²
+// (w_ij the weighted contact law by default, forces.hpp), bisecting the density between
+// overlap-free and jammed states until the gap is below `density_tolerance`. The result is the densest valid state reached (max relative overlap
 // ≤ `max_relative_overlap`, checked by an independent pass), with the box edge in the
 // diameters' unit, so the container volume is box_length³.
 #include <cstdint>
@@ -25,7 +25,7 @@ struct SampleError : std::invalid_argument {
 enum class Device { cpu, gpu, automatic };
 
 // Contact law of the overlap energy (forces.hpp): weighted by the pair's effective radius
-// (the default), or DESIGN §9's plain U = Σ δ², kept for comparison.
+// (the default), or the plain U = Σ δ² (w = 1), kept for comparison.
 enum class ContactLaw { weighted, plain };
 inline const char* contact_law_name(ContactLaw law) { return law == ContactLaw::plain ? "plain" : "weighted"; }
 
@@ -56,9 +56,7 @@ struct PackingOptions {
   // Annealed settle: growth holds the largest overlap near anneal_overlap, and the settle lowers
   // that bound by anneal_decay per step (down to anneal_floor, then by 1 % per step): a slow
   // deflation in which fines are squeezed into the voids of the coarse spheres while overlaps
-  // still let them pass. Off by default: with the weighted contact law it adds 0.1–0.2 % to
-  // smooth PSDs and ~1 point to multi-modal glass-bead PSDs at 1.5–2× the steps, and the RESOS
-  // estimates of the glass mixtures move away from the measured densities (docs/engine.md).
+  // still let them pass. Off by default (docs/experiments.md has the measurements).
   // automatic: on when the diameters' relative standard deviation is ≥ anneal_polydispersity.
   ContactLaw contact_law = ContactLaw::weighted;
   Anneal anneal = Anneal::off;

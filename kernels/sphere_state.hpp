@@ -15,7 +15,7 @@ struct SphereState {
   std::vector<std::int32_t> id;       // index in the caller's order
   double scale = 1.0;                 // R_i = scale · r_i
   // Reference radius r_c of the weighted contact law (caller's unit; forces.hpp, pair_weight):
-  // two spheres of this radius have weight 1. 0: every pair has weight 1 (DESIGN §9's plain law).
+  // two spheres of this radius have weight 1. 0: every pair has weight 1 (the plain law).
   double contact_radius = 0.0;
 
   std::size_t size() const { return x.size(); }

@@ -24,7 +24,7 @@ using resos_test::scale_for;
 namespace {
 
 
-// U = Σ_pairs w_ij (1 − r/σ)² over all pairs in contact, by brute force (DESIGN §9), with
+// U = Σ_pairs w_ij (1 − r/σ)² over all pairs in contact, by brute force (docs/engine.md, "Forces"), with
 // w_ij = 1 (plain law, contact_radius 0) or R*·σ²/(2 r_c³), R* = r_i r_j/(r_i + r_j).
 struct Brute {
   double energy = 0, max_overlap = 0, pair_force2 = 0;
@@ -39,7 +39,7 @@ Brute brute_energy(const SphereState& s) {
     for (std::size_t j = i + 1; j < s.size(); ++j) {
       const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
       const double sigma = s.scale * (s.radius[i] + s.radius[j]);
-      const double width = sigma;  // DESIGN §9: δ = 1 − r/σ
+      const double width = sigma;  // δ = 1 − r/σ (docs/engine.md, "Forces")
       const double delta = (sigma - std::sqrt(dx * dx + dy * dy + dz * dz)) / width;
       if (delta <= 0) continue;
       const double ri = s.radius[i], rj = s.radius[j];

@@ -1,5 +1,5 @@
 // The jamming protocol (kernels/packing.hpp): properties of finished packings checked by brute
-// force, reproducibility, early stop, bad samples, and numerical stress cases (DESIGN §9, §12).
+// force, reproducibility, early stop, bad samples, and numerical stress cases (docs/engine.md; data/validation/README.md).
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -99,7 +99,7 @@ TEST_CASE("packing: monodisperse jamming, no overlaps, φ = ΣV/L³, near 0.64")
   const std::vector<double> d(1000, 1.0);
   const Packing p = pack(d, fast_options(11));
   check_valid(p, d);
-  // Random close packing of equal spheres: 0.634–0.64 for fast compression (DESIGN §12); a
+  // Random close packing of equal spheres: 0.634–0.64 for fast compression (data/validation/README.md); a
   // finite periodic sample of 1000 scatters by about ±0.005.
   CHECK(p.packing_density > 0.625);
   CHECK(p.packing_density < 0.655);
