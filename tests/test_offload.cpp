@@ -1,5 +1,5 @@
-// Device selection (kernels/packing_device.hpp) and the device kernels against the CPU ones
-// (forces_device.hpp, fire_device.hpp). Without a GPU, and in any build, the device kernels'
+// Device selection (kernels/packing_device.hpp) and the device backend against the CPU one
+// (forces_device.hpp, device_backend.hpp, cpu_backend.hpp). Without a GPU, and in any build, the device kernels'
 // target regions run on the host (the initial device): that is how they are tested here.
 #include <doctest/doctest.h>
 #include <omp.h>
@@ -12,12 +12,15 @@
 #include <string>
 #include <vector>
 
+#include "kernels/engine.hpp"
+#include "kernels/fire.hpp"
 #include "kernels/forces.hpp"
 #include "kernels/forces_device.hpp"
 #include "kernels/neighbour_list.hpp"
 #include "kernels/packing.hpp"
 #include "kernels/packing_device.hpp"
 #include "kernels/sphere_state.hpp"
+#include "test_states.hpp"
 
 using namespace resos::kernels;
 
@@ -197,4 +200,29 @@ TEST_CASE("offload: device kernels on the host give the CPU packing bit for bit 
     CHECK(b.z == a.z);
     if (poly) CHECK(a.grid_levels >= 3);
   }
+}
+
+TEST_CASE("offload: FIRE on the device backend follows the CPU backend bit for bit (400 steps, one thread)") {
+  const std::vector<double> d = lognormal_sample(800, 13);
+  std::vector<double> r(d.size());
+  for (std::size_t i = 0; i < d.size(); ++i) r[i] = 0.5 * d[i];
+  SphereState start = resos_test::random_state_at(r, 0.62, 29);  // overlapping: many contacts, list rebuilds
+  start.contact_radius = *std::max_element(r.begin(), r.end());
+  Engine cpu(start, 1, plan_device(Device::cpu, false));
+  Engine dev(start, 1, plan_device(Device::cpu, true));
+  REQUIRE(cpu.levels().size() >= 3);
+  FireMinimiser fire_cpu(cpu), fire_dev(dev);
+  const RelaxResult a = fire_cpu.relax({1e-12, 400});
+  const RelaxResult b = fire_dev.relax({1e-12, 400});
+  CHECK(a.outcome == RelaxOutcome::step_limit);
+  CHECK(b.outcome == a.outcome);
+  CHECK(b.steps == a.steps);
+  CHECK(b.sums.max_overlap == a.sums.max_overlap);
+  CHECK(cpu.list().builds() > 1);
+  CHECK(dev.list().builds() == cpu.list().builds());
+  // Positions back on the host after the run, the same bits.
+  CHECK(dev.state().x == cpu.state().x);
+  CHECK(dev.state().y == cpu.state().y);
+  CHECK(dev.state().z == cpu.state().z);
+  CHECK(dev.state().x != start.x);  // it moved
 }
