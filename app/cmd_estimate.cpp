@@ -1,9 +1,6 @@
-// resos setup / resos estimate (DESIGN §3–§8, §11): the dry run of the fractions and the RESOS
-// estimate of the packing density, with its report, JSON, snapshots and resume directory.
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
-
+// resos setup / resos estimate (docs/method.md §1–§6, docs/cli.md): the dry run of the
+// fractions and the RESOS estimate of the packing density, with its report, JSON, snapshots and
+// resume directory.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -12,6 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -24,9 +22,12 @@
 
 #include "app/commands.hpp"
 #include "app/engine_flags.hpp"
+#include "app/number_format.hpp"
 #include "app/progress_line.hpp"
+#include "io/estimate_json.hpp"
 #include "io/json_file.hpp"
 #include "io/mixture_file.hpp"
+#include "io/resume_store.hpp"
 #include "io/snapshot.hpp"
 #include "models/eigen_density.hpp"
 #include "models/models.hpp"
@@ -34,6 +35,7 @@
 #include "resos/estimate.hpp"
 #include "resos/mixture.hpp"
 #include "resos/setup.hpp"
+#include "resos/systematic_error.hpp"
 
 namespace resos::app {
 namespace {
@@ -80,28 +82,6 @@ class InterruptHandler {
 
  private:
   void (*previous_[2])(int) = {SIG_DFL, SIG_DFL};
-};
-
-// An exclusive flock on a file for as long as the object lives (released by the kernel if the
-// process dies): one run at a time in an automatic resume directory.
-class FileLock {
- public:
-  explicit FileLock(const fs::path& file) {
-    fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ >= 0 && ::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      ::close(fd_);
-      fd_ = -1;
-    }
-  }
-  ~FileLock() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  FileLock(const FileLock&) = delete;
-  FileLock& operator=(const FileLock&) = delete;
-  bool held() const { return fd_ >= 0; }
-
- private:
-  int fd_ = -1;
 };
 
 struct SetupArgs {
@@ -212,43 +192,6 @@ SetupOptions setup_options(const SetupArgs& a) {
   return o;
 }
 
-std::string g(double x, int precision = 4) {
-  if (std::isnan(x)) return "-";
-  if (std::isinf(x)) return "inf";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*g", precision, x);
-  return b;
-}
-
-// With none of m, K/N, β (nor boundaries) given, the defaults may choose one packing
-// (N·p(τ) ≥ β, DESIGN §3) whose sample cannot fit a valid periodic box (Fuller3 at N = 20 000:
-// d_max/L = 0.56). Then the first m = 2 … 12 at the default K/N (β follows) whose samples all
-// stay below the d_max/L limit is taken, and the setup says so.
-Setup setup_for(const NumberDistribution& psd, const SetupArgs& a) {
-  const SetupOptions o = setup_options(a);
-  Setup s = make_setup(psd, o);
-  const bool defaults = !o.fractions && !o.active_share && !o.beta && o.boundaries.empty() && !o.fraction_per_class && !o.equal_weight;
-  auto over = [](const Setup& x) {
-    for (const FractionSetup* f : x.nonempty())
-      if (f->over_limit) return true;
-    return false;
-  };
-  if (!defaults || !over(s)) return s;
-  for (int m = 2; m <= 12; ++m) {
-    SetupOptions t = o;
-    t.fractions = m;
-    t.active_share = default_active_share;
-    Setup c = make_setup(psd, t);
-    if (over(c)) continue;
-    c.notes.push_back("the default setup (m = " + std::to_string(s.fractions) +
-                      ") has a sample over the d_max/L limit; took m = " + std::to_string(m) +
-                      " at K/N = " + g(default_active_share) + " instead (give --fractions, --active-share or --beta to choose)");
-    return c;
-  }
-  return s;
-}
-
-
 void print_setup(const Mixture& mixture, const std::string& path, const Setup& s) {
   std::printf("%s (%s), diameters in %s\n", mixture.name.c_str(), path.c_str(), mixture.unit.c_str());
   std::printf("setup (%s): N = %zu, largest diameter T = %s with p(τ) = %s\n", s.mode.c_str(), s.n, g(s.largest, 6).c_str(),
@@ -288,10 +231,10 @@ void run_setup(const SetupArgs& a) {
   check_output_folder(a.json, "--json");
   const Mixture mixture = io::read_mixture_file(path);
   const NumberDistribution psd = number_distribution(mixture);
-  const Setup setup = setup_for(psd, a);
+  const Setup setup = make_setup_within_limit(psd, setup_options(a));
   print_setup(mixture, path, setup);
   if (!a.json.empty()) {
-    json j = {{"command", "setup"}, {"mixture", {{"name", mixture.name}, {"source", path}, {"unit", mixture.unit}}}, {"setup", to_json(setup)}};
+    json j = {{"command", "setup"}, {"mixture", {{"name", mixture.name}, {"source", path}, {"unit", mixture.unit}}}, {"setup", io::to_json(setup)}};
     io::write_json_atomically(a.json, j);
   }
 }
@@ -308,7 +251,7 @@ std::vector<std::int32_t> fraction_ids(const Setup& s, const std::vector<double>
   return out;
 }
 
-// Compare with the analytical models (DESIGN §10): eigen-densities from the mixture file, or
+// Compare with the analytical models (docs/models.md): eigen-densities from the mixture file, or
 // simulated by the engine ("simulate"). Returns the JSON block and prints the table.
 json compare_with_models(const std::string& mode, const Mixture& mixture, const EstimateResult& r, const EstimateArgs& a) {
   if (mode != "file" && mode != "simulate") throw std::invalid_argument("--compare " + mode + ": use file or simulate");
@@ -334,32 +277,26 @@ json compare_with_models(const std::string& mode, const Mixture& mixture, const 
   return j;
 }
 
-void run_estimate(const EstimateArgs& a) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::string path = a.mixture.empty() ? std::string(default_mixture_path()) : a.mixture;
-  check_output_folder(a.json, "--json");
-  if (!a.compare.empty() && a.compare != "file" && a.compare != "simulate") throw std::invalid_argument("--compare " + a.compare + ": use file or simulate");
-  const int threads = set_thread_count(a.threads);
-  const Mixture mixture = io::read_mixture_file(path);
-  const NumberDistribution psd = number_distribution(mixture);
-  const Setup setup = setup_for(psd, a);
-  if (a.compare == "file") {  // fail before packing if the models cannot run
-    models::ModelOptions mo;
-    mo.compaction_index = std::numeric_limits<double>::infinity();
-    try {
-      (void)models::evaluate_models(models::model_classes(size_classes(mixture)), mo);
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(std::string("--compare file: ") + e.what() + "; with resos estimate: --compare simulate");
-    }
+// The models must run before anything is packed when their eigen-densities come from the file.
+void check_models_from_file(const Mixture& mixture) {
+  models::ModelOptions mo;
+  mo.compaction_index = std::numeric_limits<double>::infinity();
+  try {
+    (void)models::evaluate_models(models::model_classes(size_classes(mixture)), mo);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--compare file: ") + e.what() + "; with resos estimate: --compare simulate");
   }
+}
 
+// The estimate's options from the command line; `threads` is the count in force.
+EstimateOptions estimate_options(const EstimateArgs& a, int threads) {
   EstimateOptions o;
   o.repetitions = a.repeat;
   o.seed = a.seed;
   o.skip = !a.no_skip;
   o.skip_bound = a.skip_bound;
   o.packing.threads = a.threads;
-  // --jobs: repetitions side by side (§8), the threads shared out among them.
+  // --jobs: repetitions side by side (docs/method.md §6), the threads shared out among them.
   // More jobs than repetitions is no error: the spare jobs have nothing to pack.
   const int jobs = std::min(a.jobs, a.repeat);
   if (jobs > threads)
@@ -375,103 +312,118 @@ void run_estimate(const EstimateArgs& a) {
   o.packing.device = parse_device(a.device);
   o.packing.anneal = parse_anneal(a.anneal);
   o.packing.contact_law = parse_contact_law(a.contact_law);
-  o.resume_dir = a.resume;
-  // Without --resume the finished packings are kept all the same, in .resos-resume/FINGERPRINT
-  // of the working folder, until the run completes: after a Ctrl-C or a crash the same command
-  // resumes from them. --no-resume keeps nothing.
-  // One run at a time uses it (a lock file inside); a second run of the same inputs in the same
-  // folder keeps nothing rather than share it.
-  bool automatic_resume = false;
-  std::optional<FileLock> resume_lock;
+  o.stop = &interrupt_requested;
+  return o;
+}
+
+// Where the finished packings are kept: --resume DIR, or without it .resos-resume/FINGERPRINT
+// of the working folder until the run completes (after a Ctrl-C or a crash the same command
+// resumes from them); --no-resume keeps nothing. One run at a time uses the automatic folder (a
+// lock file inside); a second run of the same inputs in the same folder keeps nothing rather
+// than share it.
+struct ResumePlace {
+  fs::path dir;  // empty: nothing kept
+  bool automatic = false;
+  std::optional<io::FileLock> lock;
+  std::optional<io::ResumeStore> store;
+};
+
+void open_resume(ResumePlace& place, const EstimateArgs& a, const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o) {
+  place.dir = a.resume;
   if (a.resume.empty() && !a.no_resume) {
-    const fs::path dir = fs::path(".resos-resume") / fingerprint(resume_inputs(psd, setup, o));
+    const fs::path dir = fs::path(".resos-resume") / io::fingerprint(io::resume_inputs(psd, setup, o));
     std::error_code ec;
     fs::create_directories(dir, ec);
-    if (!ec) resume_lock.emplace(dir / "lock");
-    if (ec || !resume_lock->held())
+    if (!ec) place.lock.emplace(dir / "lock");
+    if (ec || !place.lock->held())
       std::fprintf(stderr, "resos: warning: cannot keep finished packings in %s (%s): an interruption loses them; use --resume DIR\n",
                    dir.string().c_str(), ec ? ec.message().c_str() : "another run of the same inputs uses it");
     else
-      o.resume_dir = dir, automatic_resume = true;
+      place.dir = dir, place.automatic = true;
   }
-  o.stop = &interrupt_requested;
+}
 
-  if (!a.quiet) {
-    print_setup(mixture, path, setup);
-    const std::string side = jobs > 1 ? ", " + std::to_string(jobs) + " side by side with " + std::to_string(o.packing.threads) + " each" : "";
-    std::printf("estimate: R = %d repetition%s, seed %llu, %d thread%s%s, skip/abort %s\n", a.repeat, a.repeat == 1 ? "" : "s",
-                static_cast<unsigned long long>(a.seed), threads, threads == 1 ? "" : "s", side.c_str(),
-                o.skip ? ("on (b = " + g(o.skip_bound) + ")").c_str() : "off");
-    if (automatic_resume)
-      std::printf("finished packings are kept in %s until the run completes: after an interruption the same command resumes from them\n",
-                  o.resume_dir.string().c_str());
-    std::fflush(stdout);
-  }
+void print_start(const EstimateArgs& a, const EstimateOptions& o, int threads, const ResumePlace& place) {
+  const std::string side = o.jobs > 1 ? ", " + std::to_string(o.jobs) + " side by side with " + std::to_string(o.packing.threads) + " each" : "";
+  std::printf("estimate: R = %d repetition%s, seed %llu, %d thread%s%s, skip/abort %s\n", a.repeat, a.repeat == 1 ? "" : "s",
+              static_cast<unsigned long long>(a.seed), threads, threads == 1 ? "" : "s", side.c_str(),
+              o.skip ? ("on (b = " + g(o.skip_bound) + ")").c_str() : "off");
+  if (place.automatic)
+    std::printf("finished packings are kept in %s until the run completes: after an interruption the same command resumes from them\n",
+                place.dir.string().c_str());
+  std::fflush(stdout);
+}
 
-  EstimateHooks hooks;
-  ProgressLine line(a.quiet);
-  if (!a.quiet)
-    hooks.on_event = [&](const EstimateEvent& e) {
-      switch (e.kind) {
-        case EstimateEventKind::packing_progress:
-          line.show("  rep " + std::to_string(e.repetition + 1) + " fraction " + std::to_string(e.fraction->index) + " (" +
-                        std::to_string(e.position) + "/" + std::to_string(e.count) + "): ",
-                    *e.progress);
-          break;
-        case EstimateEventKind::fraction_finished: {
-          const FractionOutcome& f = *e.outcome;
-          line.clear();
-          std::fprintf(stderr, "  rep %d fraction %d (%d/%d): %-7s %-11s local density %s, partial estimate %.5f, %.1f s%s\n", e.repetition + 1, f.fraction, e.position, e.count, to_string(f.status), to_string(f.branch), g(f.local_density).c_str(),
-                       f.partial_estimate, f.seconds, f.resumed ? " (resumed)" : "");
-          for (const auto& w : f.warnings) std::fprintf(stderr, "    warning: %s\n", w.c_str());
-          break;
-        }
-        case EstimateEventKind::repetition_finished:
-          std::fprintf(stderr, "  repetition %d: estimate %.5f (%.1f s)\n", e.repetition + 1, e.repetition_outcome->estimate, e.repetition_outcome->seconds);
-          break;
-        default: break;
+// Progress lines and one line per finished fraction and repetition, on stderr.
+std::function<void(const EstimateEvent&)> progress_report(ProgressLine& line) {
+  return [&line](const EstimateEvent& e) {
+    switch (e.kind) {
+      case EstimateEventKind::packing_progress:
+        line.show("  rep " + std::to_string(e.repetition + 1) + " fraction " + std::to_string(e.fraction->index) + " (" +
+                      std::to_string(e.position) + "/" + std::to_string(e.count) + "): ",
+                  *e.progress);
+        break;
+      case EstimateEventKind::fraction_finished: {
+        const FractionOutcome& f = *e.outcome;
+        line.clear();
+        std::fprintf(stderr, "  rep %d fraction %d (%d/%d): %-7s %-11s local density %s, partial estimate %.5f, %.1f s%s\n", e.repetition + 1,
+                     f.fraction, e.position, e.count, to_string(f.status), to_string(f.branch), g(f.local_density).c_str(), f.partial_estimate,
+                     f.seconds, f.resumed ? " (resumed)" : "");
+        for (const auto& w : f.warnings) std::fprintf(stderr, "    warning: %s\n", w.c_str());
+        break;
       }
-    };
-  if (!a.snapshots.empty()) {
-    fs::create_directories(a.snapshots);
-    hooks.on_packing = [&](const FractionPacking& p) {
-      char name[64];
-      std::snprintf(name, sizeof name, "rep%04d_fraction%04d.h5", p.outcome.repetition, p.outcome.fraction);
-      const auto ids = fraction_ids(setup, p.sample.diameter);
-      io::Snapshot s;
-      s.box_length = p.packing.box_length;
-      s.x = p.packing.x;
-      s.y = p.packing.y;
-      s.z = p.packing.z;
-      s.diameter = p.sample.diameter;
-      s.active = p.sample.active;
-      s.fraction = ids;
-      s.unit = mixture.unit;
-      s.text_parameters = {{"command", "resos estimate"}, {"mixture", mixture.name}, {"source", path}, {"status", to_string(p.outcome.status)}};
-      s.number_parameters = {{"repetition", p.outcome.repetition},       {"fraction", p.outcome.fraction},
-                             {"lower", p.fraction.lower},                {"upper", p.fraction.upper},
-                             {"p", p.fraction.p},                        {"boundary_ratio", p.fraction.boundary_ratio},
-                             {"packing_density", p.packing.packing_density}, {"local_density", p.outcome.local_density},
-                             {"seed", static_cast<double>(a.seed)},      {"n", static_cast<double>(setup.n)}};
-      io::write_snapshot(fs::path(a.snapshots) / name, s);
-    };
-  }
-
-  const EstimateResult r = [&] {
-    const InterruptHandler on_signal;
-    try {
-      return estimate(psd, setup, o, hooks);
-    } catch (const EstimateInterrupted&) {
-      line.clear();
-      const int status = 128 + interrupt_signal.load();  // as a shell reports a process ended by that signal
-      if (o.resume_dir.empty()) throw Interrupted("interrupted: nothing was kept (--no-resume)", status);
-      throw Interrupted("interrupted: " + std::to_string(resume_record_count(o.resume_dir)) + " finished packing(s) are kept in " +
-                            o.resume_dir.string() + "; run the same command again to resume from them",
-                        status);
+      case EstimateEventKind::repetition_finished:
+        std::fprintf(stderr, "  repetition %d: estimate %.5f (%.1f s)\n", e.repetition + 1, e.repetition_outcome->estimate,
+                     e.repetition_outcome->seconds);
+        break;
+      default: break;
     }
-  }();
+  };
+}
 
-  // Report: per-fraction table, the estimate ± standard error, counts and time.
+// One H5MD snapshot per fresh packing, rep%04d_fraction%04d.h5 in the --snapshots folder.
+std::function<void(const FractionPacking&)> snapshot_writer(const EstimateArgs& a, const Mixture& mixture, const std::string& path, const Setup& setup) {
+  fs::create_directories(a.snapshots);
+  return [&a, &mixture, path, &setup](const FractionPacking& p) {
+    char name[64];
+    std::snprintf(name, sizeof name, "rep%04d_fraction%04d.h5", p.outcome.repetition, p.outcome.fraction);
+    io::Snapshot s;
+    s.box_length = p.packing.box_length;
+    s.x = p.packing.x;
+    s.y = p.packing.y;
+    s.z = p.packing.z;
+    s.diameter = p.sample.diameter;
+    s.active = p.sample.active;
+    s.fraction = fraction_ids(setup, p.sample.diameter);
+    s.unit = mixture.unit;
+    s.text_parameters = {{"command", "resos estimate"}, {"mixture", mixture.name}, {"source", path}, {"status", to_string(p.outcome.status)}};
+    s.number_parameters = {{"repetition", p.outcome.repetition},       {"fraction", p.outcome.fraction},
+                           {"lower", p.fraction.lower},                {"upper", p.fraction.upper},
+                           {"p", p.fraction.p},                        {"boundary_ratio", p.fraction.boundary_ratio},
+                           {"packing_density", p.packing.packing_density}, {"local_density", p.outcome.local_density},
+                           {"seed", static_cast<double>(a.seed)},      {"n", static_cast<double>(setup.n)}};
+    io::write_snapshot(fs::path(a.snapshots) / name, s);
+  };
+}
+
+// The estimate under the interrupt handler: a first SIGINT/SIGTERM ends it with what it kept.
+EstimateResult run_interruptible(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o, const EstimateHooks& hooks,
+                                 ProgressLine& line, const ResumePlace& place) {
+  const InterruptHandler on_signal;
+  try {
+    return estimate(psd, setup, o, hooks);
+  } catch (const EstimateInterrupted&) {
+    line.clear();
+    const int status = 128 + interrupt_signal.load();  // as a shell reports a process ended by that signal
+    if (place.dir.empty()) throw Interrupted("interrupted: nothing was kept (--no-resume)", status);
+    throw Interrupted("interrupted: " + std::to_string(io::resume_record_count(place.dir)) + " finished packing(s) are kept in " +
+                          place.dir.string() + "; run the same command again to resume from them",
+                      status);
+  }
+}
+
+// The per-fraction table: one repetition's fractions, or the means over the repetitions.
+void print_fraction_table(const EstimateResult& r, const Setup& setup) {
   std::printf("\n%4s %11s %11s %9s %9s %8s %12s %-9s %-11s %9s\n", "i", "t_{i-1}", "t_i", "active", "boundary", "dmax/L", "local dens.", "status",
               "branch", "time (s)");
   if (r.repetitions.size() == 1) {
@@ -480,81 +432,133 @@ void run_estimate(const EstimateArgs& a) {
       std::printf("%4d %11s %11s %9zu %9zu %8s %12s %-9s %-11s %9.2f\n", f.fraction, g(s.lower, 5).c_str(), g(s.upper, 5).c_str(), f.active,
                   f.boundary, g(f.dmax_over_l, 3).c_str(), g(f.local_density, 5).c_str(), to_string(f.status), to_string(f.branch), f.seconds);
     }
-  } else {
-    for (std::size_t k = 0; k < r.fractions.size(); ++k) {
-      const auto& sum = r.fractions[k];
-      const auto& s = setup.fraction[static_cast<std::size_t>(sum.fraction - 1)];
-      double active = 0, boundary = 0;
-      for (const auto& rep : r.repetitions) active += static_cast<double>(rep.fractions[k].active), boundary += static_cast<double>(rep.fractions[k].boundary);
-      const double R = static_cast<double>(r.repetitions.size());
-      char status[48], branch[32], local[48];
-      std::snprintf(status, sizeof status, "%dp/%da/%ds", sum.packed, sum.aborted, sum.skipped);
-      std::snprintf(branch, sizeof branch, "%d/%d ctrl", sum.controlling, static_cast<int>(R));
-      std::snprintf(local, sizeof local, "%s±%s", g(sum.local_density_mean, 4).c_str(), g(sum.local_density_stderr, 2).c_str());
-      std::printf("%4d %11s %11s %9.1f %9.1f %8s %12s %-9s %-11s %9.2f\n", sum.fraction, g(s.lower, 5).c_str(), g(s.upper, 5).c_str(), active / R,
-                  boundary / R, g(s.expected_dmax_over_l, 3).c_str(), local, status, branch, sum.seconds);
-    }
-    std::printf("(means over %zu repetitions; status: packed/aborted/skipped; d_max/L expected)\n", r.repetitions.size());
+    return;
   }
+  for (std::size_t k = 0; k < r.fractions.size(); ++k) {
+    const auto& sum = r.fractions[k];
+    const auto& s = setup.fraction[static_cast<std::size_t>(sum.fraction - 1)];
+    double active = 0, boundary = 0;
+    for (const auto& rep : r.repetitions) active += static_cast<double>(rep.fractions[k].active), boundary += static_cast<double>(rep.fractions[k].boundary);
+    const double R = static_cast<double>(r.repetitions.size());
+    char status[48], branch[32], local[48];
+    std::snprintf(status, sizeof status, "%dp/%da/%ds", sum.packed, sum.aborted, sum.skipped);
+    std::snprintf(branch, sizeof branch, "%d/%d ctrl", sum.controlling, static_cast<int>(R));
+    std::snprintf(local, sizeof local, "%s±%s", g(sum.local_density_mean, 4).c_str(), g(sum.local_density_stderr, 2).c_str());
+    std::printf("%4d %11s %11s %9.1f %9.1f %8s %12s %-9s %-11s %9.2f\n", sum.fraction, g(s.lower, 5).c_str(), g(s.upper, 5).c_str(), active / R,
+                boundary / R, g(s.expected_dmax_over_l, 3).c_str(), local, status, branch, sum.seconds);
+  }
+  std::printf("(means over %zu repetitions; status: packed/aborted/skipped; d_max/L expected)\n", r.repetitions.size());
+}
+
+// Report: per-fraction table, the estimate ± standard error, the systematic error, counts and time.
+void print_report(const EstimateResult& r, const Setup& setup, double seconds) {
+  print_fraction_table(r, setup);
   std::printf("\nRESOS estimate of the packing density: %.5f", r.mean);
   if (std::isfinite(r.standard_error))
     std::printf(" ± %.5f (standard error, R = %zu)\n", r.standard_error, r.repetitions.size());
   else
     std::printf(" (one repetition: no standard error; use --repeat)\n");
   // The ± is statistical only; say what the validation runs measured of the systematic error.
-  if (!r.setup.no_boundary)
-    std::printf("systematic error, not in the ±: the Fuller glass-bead estimates of this engine lie above the measured densities by 0.5 to 2.3 "
-                "points at N = 50 000, Fuller1 and Fuller3 by 0.25 and 1.0 at N = 10^6 (with --accuracy fast the three by 0.1 to 0.9) "
-                "(bench/README.md; docs/method.md, \"Choosing N\")\n");
+  if (!r.setup.no_boundary) std::printf("%s\n", systematic_error_line().c_str());
   std::printf("packings: %d packed, %d aborted, %d skipped, %d resumed; time saved by skip/abort ≈ %.1f s; packing %.1f s, total %.1f s\n", r.packed,
-              r.aborted, r.skipped, r.resumed, r.seconds_saved, r.packing_seconds,
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+              r.aborted, r.skipped, r.resumed, r.seconds_saved, r.packing_seconds, seconds);
   for (const auto& note : r.notes) std::printf("note: %s\n", note.c_str());
+}
 
-  json models_json;
+// The command line as given, beside the estimate in the JSON.
+json inputs_json(const EstimateArgs& a) {
+  return {{"n", a.n},
+          {"fractions", a.fractions_option->count() ? json(a.fractions) : json(nullptr)},
+          {"active_share", a.active_share_option->count() ? json(a.active_share) : json(nullptr)},
+          {"beta", a.beta_option->count() ? json(a.beta) : json(nullptr)},
+          {"boundaries", a.boundaries},
+          {"fraction_per_class", a.fraction_per_class},
+          {"equal_weight", a.equal_weight},
+          {"dmax_over_l", a.dmax_over_l},
+          {"boundary_ratio", a.boundary_ratio},
+          {"density_guess", a.density_guess},
+          {"no_boundary", a.no_boundary},
+          {"repeat", a.repeat},
+          {"seed", a.seed},
+          {"threads", a.threads},
+          {"jobs", a.jobs},
+          {"no_skip", a.no_skip},
+          {"skip_bound", a.skip_bound},
+          {"overlap", a.overlap},
+          {"device", a.device},
+          {"anneal", a.anneal},
+          {"contact_law", a.contact_law},
+          {"accuracy", a.accuracy},
+          {"resume", a.resume},
+          {"snapshots", a.snapshots}};
+}
+
+struct EstimateRun {
+  const EstimateArgs& args;
+  std::string path;  // the mixture file
+  Mixture mixture;
+  NumberDistribution psd;
+  Setup setup;
+  int threads = 0;
+};
+
+void write_estimate_json(const EstimateRun& run, const EstimateResult& r, bool automatic_resume, const json& models_json) {
+  json j = io::to_json(r);
+  j["command"] = "estimate";
+  j["mixture"] = {{"name", run.mixture.name}, {"source", run.path}, {"unit", run.mixture.unit}};
+  j["threads"] = run.threads;
+  j["inputs"] = inputs_json(run.args);
+  j["distribution"] = {{"diameter", run.psd.diameter}, {"probability", run.psd.probability}};
+  j["resume_automatic"] = automatic_resume;  // resume_dir was .resos-resume/…, removed now that the run completed
+  if (!models_json.is_null()) j["models"] = models_json;
+  io::write_json_atomically(run.args.json, j);
+}
+
+// Completed, and its outputs written: the automatic resume directory has served.
+void remove_automatic_resume(const ResumePlace& place) {
+  if (!place.automatic) return;
+  std::error_code ec;
+  fs::remove_all(place.dir, ec);
+  fs::remove(place.dir.parent_path(), ec);  // only if no other run keeps packings there
+}
+
+EstimateRun load_run(const EstimateArgs& a) {
+  EstimateRun run{a, a.mixture.empty() ? std::string(default_mixture_path()) : a.mixture, {}, {}, {}, 0};
+  check_output_folder(a.json, "--json");
+  if (!a.compare.empty() && a.compare != "file" && a.compare != "simulate") throw std::invalid_argument("--compare " + a.compare + ": use file or simulate");
+  run.threads = set_thread_count(a.threads);
+  run.mixture = io::read_mixture_file(run.path);
+  run.psd = number_distribution(run.mixture);
+  run.setup = make_setup_within_limit(run.psd, setup_options(a));
+  if (a.compare == "file") check_models_from_file(run.mixture);  // fail before packing if the models cannot run
+  return run;
+}
+
+void run_estimate(const EstimateArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const EstimateRun run = load_run(a);
+  const EstimateOptions o = estimate_options(a, run.threads);
+  ResumePlace place;
+  open_resume(place, a, run.psd, run.setup, o);
+  if (!a.quiet) {
+    print_setup(run.mixture, run.path, run.setup);
+    print_start(a, o, run.threads, place);
+  }
+  check_estimate_options(run.setup, o);  // before the store writes to a resume directory
+  EstimateHooks hooks;
+  ProgressLine line(a.quiet);
+  if (!a.quiet) hooks.on_event = progress_report(line);
+  if (!a.snapshots.empty()) hooks.on_packing = snapshot_writer(a, run.mixture, run.path, run.setup);
+  const EstimateResult r = [&] {
+    if (!place.dir.empty()) place.store.emplace(place.dir, run.psd, run.setup, o);
+    hooks.store = place.store ? &*place.store : nullptr;
+    return run_interruptible(run.psd, run.setup, o, hooks, line, place);
+  }();
+  print_report(r, run.setup, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   // --compare: the analytical models of models/ beside the estimate.
-  if (!a.compare.empty()) models_json = compare_with_models(a.compare, mixture, r, a);
-
-  if (!a.json.empty()) {
-    json j = to_json(r);
-    j["command"] = "estimate";
-    j["mixture"] = {{"name", mixture.name}, {"source", path}, {"unit", mixture.unit}};
-    j["threads"] = threads;
-    j["inputs"] = {{"n", a.n},
-                   {"fractions", a.fractions_option->count() ? json(a.fractions) : json(nullptr)},
-                   {"active_share", a.active_share_option->count() ? json(a.active_share) : json(nullptr)},
-                   {"beta", a.beta_option->count() ? json(a.beta) : json(nullptr)},
-                   {"boundaries", a.boundaries},
-                   {"fraction_per_class", a.fraction_per_class},
-                   {"equal_weight", a.equal_weight},
-                   {"dmax_over_l", a.dmax_over_l},
-                   {"boundary_ratio", a.boundary_ratio},
-                   {"density_guess", a.density_guess},
-                   {"no_boundary", a.no_boundary},
-                   {"repeat", a.repeat},
-                   {"seed", a.seed},
-                   {"threads", a.threads},
-                   {"jobs", a.jobs},
-                   {"no_skip", a.no_skip},
-                   {"skip_bound", a.skip_bound},
-                   {"overlap", a.overlap},
-                   {"device", a.device},
-                   {"anneal", a.anneal},
-                   {"contact_law", a.contact_law},
-                   {"accuracy", a.accuracy},
-                   {"resume", a.resume},
-                   {"snapshots", a.snapshots}};
-    j["distribution"] = {{"diameter", psd.diameter}, {"probability", psd.probability}};
-    j["resume_automatic"] = automatic_resume;  // resume_dir was .resos-resume/…, removed now that the run completed
-    if (!models_json.is_null()) j["models"] = models_json;
-    io::write_json_atomically(a.json, j);
-  }
-  // Completed, and its outputs written: the automatic resume directory has served.
-  if (automatic_resume) {
-    std::error_code ec;
-    fs::remove_all(o.resume_dir, ec);
-    fs::remove(o.resume_dir.parent_path(), ec);  // only if no other run keeps packings there
-  }
+  const json models_json = a.compare.empty() ? json() : compare_with_models(a.compare, run.mixture, r, a);
+  if (!a.json.empty()) write_estimate_json(run, r, place.automatic, models_json);
+  remove_automatic_resume(place);
 }
 
 }  // namespace

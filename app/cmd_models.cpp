@@ -1,5 +1,5 @@
-// resos models MIXTURE.toml: the analytical packing models side by side (DESIGN §10, §11;
-// docs/models.md). Eigen-densities from the mixture file, or simulated by the engine.
+// resos models MIXTURE.toml: the analytical packing models side by side (docs/models.md,
+// docs/cli.md). Eigen-densities from the mixture file, or simulated by the engine.
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -72,6 +72,71 @@ void require_file_eigen_densities(const Mixture& mixture, const std::vector<Size
   }
 }
 
+// Eigen-densities simulated by the engine, one packing per distinct class shape.
+std::unique_ptr<models::EigenDensitySimulator> simulate(const ModelsArgs& a, std::vector<models::ModelClass>& classes) {
+  models::EigenSimulationOptions so;
+  so.n = a.n;
+  so.seed = a.seed;
+  so.threads = a.threads;
+  so.cache_dir = a.eigen_cache;
+  if (!a.quiet) so.log = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
+  auto simulator = std::make_unique<models::EigenDensitySimulator>(so);
+  models::simulate_eigen_densities(classes, *simulator, /*replace_all=*/true);
+  return simulator;
+}
+
+// served: the model classes the simulations gave eigen-densities to.
+void print_models(const ModelsArgs& a, const Mixture& mixture, const std::string& path, const models::ModelResults& results, double K,
+                  const models::EigenDensitySimulator* simulator, std::size_t served) {
+  std::printf("%s (%s): %zu model class%s from %zu component%s, eigen-densities %s\n", mixture.name.c_str(), path.c_str(),
+              results.classes.size(), results.classes.size() == 1 ? "" : "es", mixture.components.size(),
+              mixture.components.size() == 1 ? "" : "s",
+              simulator ? "simulated by the engine (frictionless, periodic)" : "from the mixture file");
+  std::fputs(models::format_models_table(results, mixture.unit).c_str(), stdout);
+  if (simulator) {
+    const int from_disk = static_cast<int>(simulator->results().size()) - simulator->packings();
+    std::printf("  eigen-density simulations: %d packing%s of N = %d (seed %llu), %d from the disk cache,", simulator->packings(),
+                simulator->packings() == 1 ? "" : "s", a.n, static_cast<unsigned long long>(a.seed), from_disk);
+    std::printf(" served %zu classes (periodic packings have no length scale: one per distinct lower/upper ratio)\n", served);
+  }
+  if (simulator && std::isfinite(K))
+    std::printf("  note: simulated eigen-densities are jammed frictionless packings, not poured or vibrated ones;\n"
+                "        compare them with the CPM at K = inf (--K inf), as the original RESOS study did\n");
+}
+
+nlohmann::json simulation_json(const ModelsArgs& a, const models::EigenDensitySimulator& simulator) {
+  nlohmann::json sims = nlohmann::json::array();
+  for (const auto& [key, s] : simulator.results())
+    sims.push_back({{"key", key},
+                    {"size_ratio", s.size_ratio},
+                    {"packing_density", s.packing_density},
+                    {"n", s.n},
+                    {"seed", s.seed},
+                    {"max_relative_overlap", s.max_relative_overlap},
+                    {"seconds", s.seconds},
+                    {"source", s.source},
+                    {"cache_file", s.cache_file}});
+  return {{"n", a.n}, {"seed", a.seed}, {"packings", simulator.packings()}, {"runs", sims}};
+}
+
+void write_models_json(const ModelsArgs& a, const Mixture& mixture, const std::string& path, const models::ModelResults& results,
+                       const models::EigenDensitySimulator* simulator, double seconds, int threads) {
+  nlohmann::json j = models::to_json(results);
+  j["mixture"] = mixture.name;
+  j["source"] = path;
+  j["unit"] = mixture.unit;
+  j["eigen_source"] = simulator ? "simulate" : "file";
+  j["seconds"] = seconds;
+  j["threads"] = threads;
+  for (nlohmann::json& c : j["classes"]) {  // names beside the 0-based component indices
+    nlohmann::json names = nlohmann::json::array();
+    for (int k : c["components"]) names.push_back(mixture.components.at(static_cast<std::size_t>(k)).name);
+    c["component_names"] = names;
+  }
+  if (simulator) j["eigen_simulation"] = simulation_json(a, *simulator);
+  io::write_json_atomically(a.json, j);
+}
+
 void run_models(const ModelsArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const double K = parse_compaction_index(a.compaction_index);
@@ -79,72 +144,16 @@ void run_models(const ModelsArgs& a) {
   const std::string path = a.mixture.empty() ? std::string(default_mixture_path()) : a.mixture;
   const Mixture mixture = io::read_mixture_file(path);
   const std::vector<SizeClass> sizes = size_classes(mixture);
-  const bool simulate = a.eigen == "simulate";
-  if (!simulate) require_file_eigen_densities(mixture, sizes);
-
+  const bool simulated = a.eigen == "simulate";
+  if (!simulated) require_file_eigen_densities(mixture, sizes);
   std::vector<models::ModelClass> classes = models::model_classes(sizes);
-  std::unique_ptr<models::EigenDensitySimulator> simulator;
-  if (simulate) {
-    models::EigenSimulationOptions so;
-    so.n = a.n;
-    so.seed = a.seed;
-    so.threads = a.threads;
-    so.cache_dir = a.eigen_cache;
-    if (!a.quiet) so.log = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
-    simulator = std::make_unique<models::EigenDensitySimulator>(so);
-    models::simulate_eigen_densities(classes, *simulator, /*replace_all=*/true);
-  }
+  const std::unique_ptr<models::EigenDensitySimulator> simulator = simulated ? simulate(a, classes) : nullptr;
   models::ModelOptions mo;
   mo.compaction_index = K;
   const models::ModelResults results = models::evaluate_models(classes, mo);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  std::printf("%s (%s): %zu model class%s from %zu component%s, eigen-densities %s\n", mixture.name.c_str(), path.c_str(),
-              results.classes.size(), results.classes.size() == 1 ? "" : "es", mixture.components.size(),
-              mixture.components.size() == 1 ? "" : "s",
-              simulate ? "simulated by the engine (frictionless, periodic)" : "from the mixture file");
-  std::fputs(models::format_models_table(results, mixture.unit).c_str(), stdout);
-  if (simulator) {
-    const int from_disk = static_cast<int>(simulator->results().size()) - simulator->packings();
-    std::printf("  eigen-density simulations: %d packing%s of N = %d (seed %llu), %d from the disk cache,", simulator->packings(),
-                simulator->packings() == 1 ? "" : "s", a.n, static_cast<unsigned long long>(a.seed), from_disk);
-    std::printf(" served %zu classes (periodic packings have no length scale: one per distinct lower/upper ratio)\n",
-                classes.size());
-  }
-
-  if (simulator && std::isfinite(K))
-    std::printf("  note: simulated eigen-densities are jammed frictionless packings, not poured or vibrated ones;\n"
-                "        compare them with the CPM at K = inf (--K inf), as the original RESOS study did\n");
-
-  if (!a.json.empty()) {
-    nlohmann::json j = models::to_json(results);
-    j["mixture"] = mixture.name;
-    j["source"] = path;
-    j["unit"] = mixture.unit;
-    j["eigen_source"] = simulate ? "simulate" : "file";
-    j["seconds"] = seconds;
-    j["threads"] = threads;
-    for (nlohmann::json& c : j["classes"]) {  // names beside the 0-based component indices
-      nlohmann::json names = nlohmann::json::array();
-      for (int k : c["components"]) names.push_back(mixture.components.at(static_cast<std::size_t>(k)).name);
-      c["component_names"] = names;
-    }
-    if (simulator) {
-      nlohmann::json sims = nlohmann::json::array();
-      for (const auto& [key, s] : simulator->results())
-        sims.push_back({{"key", key},
-                        {"size_ratio", s.size_ratio},
-                        {"packing_density", s.packing_density},
-                        {"n", s.n},
-                        {"seed", s.seed},
-                        {"max_relative_overlap", s.max_relative_overlap},
-                        {"seconds", s.seconds},
-                        {"source", s.source},
-                        {"cache_file", s.cache_file}});
-      j["eigen_simulation"] = {{"n", a.n}, {"seed", a.seed}, {"packings", simulator->packings()}, {"runs", sims}};
-    }
-    io::write_json_atomically(a.json, j);
-  }
+  print_models(a, mixture, path, results, K, simulator.get(), classes.size());
+  if (!a.json.empty()) write_models_json(a, mixture, path, results, simulator.get(), seconds, threads);
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
-// resos pack: one direct packing of a sample of the mixture's whole PSD (DESIGN §4 with one
-// fraction), with JSON and an optional H5MD snapshot.
+// resos pack: one direct packing of a sample of the mixture's whole PSD (the systematic sample
+// of docs/method.md §3 with one fraction), with JSON and an optional H5MD snapshot.
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,9 +15,11 @@
 
 #include "app/commands.hpp"
 #include "app/engine_flags.hpp"
+#include "app/number_format.hpp"
 #include "app/progress_line.hpp"
 #include "io/json_file.hpp"
 #include "io/mixture_file.hpp"
+#include "io/packing_json.hpp"
 #include "io/snapshot.hpp"
 #include "kernels/packing.hpp"
 #include "resos/mixture.hpp"
@@ -47,12 +50,7 @@ double sample_offset(std::uint64_t seed) {
   return 1.0 - std::uniform_real_distribution<double>(0.0, 1.0)(rng);
 }
 
-void run_pack(const PackArgs& a) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const Mixture mixture = io::read_mixture_file(a.mixture);
-  const NumberDistribution psd = number_distribution(mixture);
-  const std::vector<double> d = systematic_sample(psd, 0.0, 1.0, a.n, sample_offset(a.seed));
-
+kernels::PackingOptions packing_options(const PackArgs& a) {
   kernels::PackingOptions opt;
   opt.seed = a.seed;
   opt.threads = set_thread_count(a.threads);
@@ -64,98 +62,120 @@ void run_pack(const PackArgs& a) {
   opt.device = parse_device(a.device);
   opt.anneal = parse_anneal(a.anneal);
   opt.contact_law = parse_contact_law(a.contact_law);
+  return opt;
+}
+
+// The sample's extent and its spheres' volume.
+struct SampleStats {
+  double d_min = 0, d_max = 0, volume = 0;
+};
+
+SampleStats sample_stats(const std::vector<double>& d) {
+  SampleStats s{d.front(), d.front(), 0.0};
+  for (double v : d) {
+    s.d_min = std::min(s.d_min, v);
+    s.d_max = std::max(s.d_max, v);
+    s.volume += std::numbers::pi / 6 * v * v * v;
+  }
+  return s;
+}
+
+void print_packing(const PackArgs& a, const Mixture& mixture, const kernels::Packing& p, const SampleStats& s, double seconds) {
+  if (a.quiet) {
+    for (const auto& w : p.warnings) std::fprintf(stderr, "resos: warning: %s\n", w.c_str());
+    return;
+  }
+  std::printf("mixture            %s (%s)\n", mixture.name.c_str(), a.mixture.c_str());
+  std::printf("spheres            %zu  (d %s – %s %s, size ratio %s)\n", a.n, g(s.d_min).c_str(), g(s.d_max).c_str(), mixture.unit.c_str(),
+              g(s.d_max / s.d_min).c_str());
+  std::printf("packing density    %.5f%s\n", p.packing_density, p.reached_target ? "  (stopped at the target density)" : "");
+  if (p.upper_bound > 0) std::printf("jammed at          %.5f  (densest trial that could not be relaxed)\n", p.upper_bound);
+  std::printf("max overlap        %s of R_i + R_j (tolerance %s, independent check)\n", g(p.max_relative_overlap, 3).c_str(), g(a.overlap, 3).c_str());
+  std::printf("box edge           %s %s, d_max/L = %.4f\n", g(p.box_length, 6).c_str(), mixture.unit.c_str(), s.d_max / p.box_length);
+  std::printf("time               %.2f s (%ld minimiser steps, %ld neighbour-list builds, %d threads, %d grid levels)\n", seconds, p.steps,
+              p.neighbour_rebuilds, p.threads, p.grid_levels);
+  std::printf("device             %s\n", p.device.c_str());
+  if (!p.device_note.empty()) std::printf("                   %s\n", p.device_note.c_str());
+  for (const auto& w : p.warnings) std::printf("warning            %s\n", w.c_str());
+}
+
+void write_pack_snapshot(const PackArgs& a, const Mixture& mixture, const kernels::Packing& p, const std::vector<double>& d) {
+  io::Snapshot snap;
+  snap.box_length = p.box_length;
+  snap.x = p.x;
+  snap.y = p.y;
+  snap.z = p.z;
+  snap.diameter = d;
+  snap.unit = mixture.unit;
+  snap.text_parameters = {{"command", "pack"}, {"mixture", a.mixture}, {"mixture_name", mixture.name}};
+  snap.number_parameters = {{"seed", static_cast<double>(a.seed)}, {"packing_density", p.packing_density},
+                            {"max_relative_overlap", p.max_relative_overlap}, {"n", static_cast<double>(a.n)}};
+  io::write_snapshot(a.snapshot, snap);
+}
+
+// The protocol's settings (io::to_json(PackingOptions), as in estimate --json) with the preset
+// and the target of this packing.
+nlohmann::json pack_options_json(const PackArgs& a, const kernels::PackingOptions& opt) {
+  nlohmann::json j = io::to_json(opt);
+  j["accuracy"] = a.accuracy;
+  j["target_density"] = opt.target_density;
+  return j;
+}
+
+void write_pack_json(const PackArgs& a, const Mixture& mixture, const kernels::PackingOptions& opt, const kernels::Packing& p, const SampleStats& s,
+                     double seconds) {
+  nlohmann::json j;
+  j["command"] = "pack";
+  j["mixture"] = a.mixture;
+  j["mixture_name"] = mixture.name;
+  j["unit"] = mixture.unit;
+  j["n"] = a.n;
+  j["seed"] = a.seed;
+  j["threads"] = p.threads;
+  j["packing_density"] = p.packing_density;
+  j["upper_bound"] = p.upper_bound;
+  j["max_relative_overlap"] = p.max_relative_overlap;
+  j["reached_target"] = p.reached_target;
+  j["seconds"] = seconds;
+  j["packing_seconds"] = p.seconds;
+  j["box_length"] = p.box_length;
+  j["container_volume"] = p.box_length * p.box_length * p.box_length;
+  j["sphere_volume"] = s.volume;
+  j["d_min"] = s.d_min;
+  j["d_max"] = s.d_max;
+  j["size_ratio"] = s.d_max / s.d_min;
+  j["dmax_over_l"] = s.d_max / p.box_length;
+  j["steps"] = p.steps;
+  j["neighbour_rebuilds"] = p.neighbour_rebuilds;
+  j["grid_levels"] = p.grid_levels;
+  j["device"] = p.device;
+  j["device_requested"] = a.device;
+  j["device_note"] = p.device_note;
+  j["num_devices"] = p.num_devices;
+  j["ran_on_initial_device"] = p.ran_on_initial_device;
+  j["warnings"] = p.warnings;
+  j["options"] = pack_options_json(a, opt);
+  j["annealed"] = p.annealed;
+  j["polydispersity"] = p.polydispersity;
+  if (!a.snapshot.empty()) j["snapshot"] = a.snapshot;
+  io::write_json_atomically(a.json, j);
+}
+
+void run_pack(const PackArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Mixture mixture = io::read_mixture_file(a.mixture);
+  const NumberDistribution psd = number_distribution(mixture);
+  const std::vector<double> d = systematic_sample(psd, 0.0, 1.0, a.n, sample_offset(a.seed));
+  kernels::PackingOptions opt = packing_options(a);
   ProgressLine line(a.quiet);
   if (line.enabled()) opt.progress = [&](const kernels::PackingProgress& p) { line.show("pack: ", p); };
   const kernels::Packing p = kernels::pack(d, opt);
   line.clear();
-
-  double d_min = d.front(), d_max = d.front(), volume = 0;
-  for (double v : d) {
-    d_min = std::min(d_min, v);
-    d_max = std::max(d_max, v);
-    volume += std::numbers::pi / 6 * v * v * v;
-  }
+  const SampleStats stats = sample_stats(d);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!a.quiet) {
-    std::printf("mixture            %s (%s)\n", mixture.name.c_str(), a.mixture.c_str());
-    std::printf("spheres            %zu  (d %.4g – %.4g %s, size ratio %.4g)\n", a.n, d_min, d_max, mixture.unit.c_str(), d_max / d_min);
-    std::printf("packing density    %.5f%s\n", p.packing_density, p.reached_target ? "  (stopped at the target density)" : "");
-    if (p.upper_bound > 0) std::printf("jammed at          %.5f  (densest trial that could not be relaxed)\n", p.upper_bound);
-    std::printf("max overlap        %.3g of R_i + R_j (tolerance %.3g, independent check)\n", p.max_relative_overlap, a.overlap);
-    std::printf("box edge           %.6g %s, d_max/L = %.4f\n", p.box_length, mixture.unit.c_str(), d_max / p.box_length);
-    std::printf("time               %.2f s (%ld minimiser steps, %ld neighbour-list builds, %d threads, %d grid levels)\n",
-                seconds, p.steps, p.neighbour_rebuilds, p.threads, p.grid_levels);
-    std::printf("device             %s\n", p.device.c_str());
-    if (!p.device_note.empty()) std::printf("                   %s\n", p.device_note.c_str());
-    for (const auto& w : p.warnings) std::printf("warning            %s\n", w.c_str());
-  } else {
-    for (const auto& w : p.warnings) std::fprintf(stderr, "resos: warning: %s\n", w.c_str());
-  }
-
-  if (!a.snapshot.empty()) {
-    io::Snapshot snap;
-    snap.box_length = p.box_length;
-    snap.x = p.x;
-    snap.y = p.y;
-    snap.z = p.z;
-    snap.diameter = d;
-    snap.unit = mixture.unit;
-    snap.text_parameters = {{"command", "pack"}, {"mixture", a.mixture}, {"mixture_name", mixture.name}};
-    snap.number_parameters = {{"seed", static_cast<double>(a.seed)}, {"packing_density", p.packing_density},
-                              {"max_relative_overlap", p.max_relative_overlap}, {"n", static_cast<double>(a.n)}};
-    io::write_snapshot(a.snapshot, snap);
-  }
-  if (!a.json.empty()) {
-    nlohmann::json j;
-    j["command"] = "pack";
-    j["mixture"] = a.mixture;
-    j["mixture_name"] = mixture.name;
-    j["unit"] = mixture.unit;
-    j["n"] = a.n;
-    j["seed"] = a.seed;
-    j["threads"] = p.threads;
-    j["packing_density"] = p.packing_density;
-    j["upper_bound"] = p.upper_bound;
-    j["max_relative_overlap"] = p.max_relative_overlap;
-    j["reached_target"] = p.reached_target;
-    j["seconds"] = seconds;
-    j["packing_seconds"] = p.seconds;
-    j["box_length"] = p.box_length;
-    j["container_volume"] = p.box_length * p.box_length * p.box_length;
-    j["sphere_volume"] = volume;
-    j["d_min"] = d_min;
-    j["d_max"] = d_max;
-    j["size_ratio"] = d_max / d_min;
-    j["dmax_over_l"] = d_max / p.box_length;
-    j["steps"] = p.steps;
-    j["neighbour_rebuilds"] = p.neighbour_rebuilds;
-    j["grid_levels"] = p.grid_levels;
-    j["device"] = p.device;
-    j["device_requested"] = a.device;
-    j["device_note"] = p.device_note;
-    j["num_devices"] = p.num_devices;
-    j["ran_on_initial_device"] = p.ran_on_initial_device;
-    j["warnings"] = p.warnings;
-    j["options"] = {{"accuracy", a.accuracy},
-                    {"max_relative_overlap", opt.max_relative_overlap},
-                    {"density_tolerance", opt.density_tolerance},
-                    {"refine_step", opt.refine_step},
-                    {"quench_steps", opt.quench_steps},
-                    {"compression_step", opt.compression_step},
-                    {"compression_overlap", opt.compression_overlap},
-                    {"target_density", opt.target_density},
-                    {"initial_density", opt.initial_density},
-                    {"max_kicks", opt.max_kicks},
-                    {"anneal", a.anneal},
-                    {"contact_law", a.contact_law},
-                    {"anneal_overlap", opt.anneal_overlap},
-                    {"anneal_decay", opt.anneal_decay},
-                    {"anneal_floor", opt.anneal_floor}};
-    j["annealed"] = p.annealed;
-    j["polydispersity"] = p.polydispersity;
-    if (!a.snapshot.empty()) j["snapshot"] = a.snapshot;
-    io::write_json_atomically(a.json, j);
-  }
+  print_packing(a, mixture, p, stats, seconds);
+  if (!a.snapshot.empty()) write_pack_snapshot(a, mixture, p, d);
+  if (!a.json.empty()) write_pack_json(a, mixture, opt, p, stats, seconds);
 }
 
 }  // namespace

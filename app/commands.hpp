@@ -1,5 +1,5 @@
 #pragma once
-// One function per subcommand registers it on the CLI11 app (DESIGN §11).
+// One function per subcommand registers it on the CLI11 app (docs/cli.md).
 #include <CLI/CLI.hpp>
 
 #include <stdexcept>

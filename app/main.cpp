@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    // One line, like every other error (DESIGN §11); `resos CMD --help` lists the options.
+    // One line, like every other error (docs/cli.md); `resos CMD --help` lists the options.
     std::fprintf(stderr, "resos: error: %s (see --help)\n", e.what());
     return 2;
   } catch (const resos::app::Interrupted& e) {

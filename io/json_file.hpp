@@ -1,5 +1,5 @@
 #pragma once
-// JSON result files (DESIGN §11): written atomically, read with errors that name the file.
+// JSON result files (docs/cli.md, docs/outputs.md): written atomically, read with errors that name the file.
 #include <filesystem>
 
 #include <nlohmann/json.hpp>

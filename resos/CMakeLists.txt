@@ -1,5 +1,31 @@
 # The RESOS method: mixtures, setup, systematic sampling, recursion. Hands sphere arrays to the engine only.
 file(GLOB RESOS_METHOD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(resos_method STATIC ${RESOS_METHOD_SOURCES})
-target_include_directories(resos_method PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(resos_method PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(resos_method PUBLIC resos_kernels Eigen3::Eigen)
+
+# The measured systematic errors the estimate report quotes: data/systematic_error.json as C++
+# constants (numbers as CMake reads them, 17 digits: the same doubles), so the binary needs no data path.
+set(RESOS_SYSTEMATIC_ERROR_FILE ${PROJECT_SOURCE_DIR}/data/systematic_error.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${RESOS_SYSTEMATIC_ERROR_FILE})
+file(READ ${RESOS_SYSTEMATIC_ERROR_FILE} resos_systematic_error_json)
+set(RESOS_SYSTEMATIC_ERRORS "")
+string(JSON resos_count LENGTH "${resos_systematic_error_json}" errors)
+math(EXPR resos_last "${resos_count} - 1")
+foreach(i RANGE ${resos_last})
+  foreach(key group mixture n accuracy points)
+    string(JSON resos_${key} GET "${resos_systematic_error_json}" errors ${i} ${key})
+  endforeach()
+  string(APPEND RESOS_SYSTEMATIC_ERRORS
+         "    {\"${resos_group}\", \"${resos_mixture}\", ${resos_n}, \"${resos_accuracy}\", ${resos_points}},\n")
+endforeach()
+set(RESOS_WINDOW_EFFECTS "")
+string(JSON resos_count LENGTH "${resos_systematic_error_json}" window)
+math(EXPR resos_last "${resos_count} - 1")
+foreach(i RANGE ${resos_last})
+  foreach(key id what points)
+    string(JSON resos_${key} GET "${resos_systematic_error_json}" window ${i} ${key})
+  endforeach()
+  string(APPEND RESOS_WINDOW_EFFECTS "    {\"${resos_id}\", \"${resos_what}\", ${resos_points}},\n")
+endforeach()
+configure_file(systematic_error_data.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/resos/systematic_error_data.hpp @ONLY)

@@ -1,22 +1,22 @@
 #pragma once
-// The RESOS estimate (DESIGN §5–§8): for each repetition, the non-empty fractions in increasing
-// size are sampled, packed (or skipped / aborted, §7) and combined by the recursion.
+// The RESOS estimate (docs/method.md §4–§6): for each repetition, the non-empty fractions in
+// increasing size are sampled, packed (or skipped / aborted, docs/method.md §5) and combined by
+// the recursion. One fraction is one `run_fraction` call on plain values.
 //
 // The engine is reached through a `Packer` (default: kernels::pack), so tests inject a fake
-// one. A resume directory keeps each finished packing's result as a small JSON file written as
-// it completes (with a fingerprint of the inputs); rerunning the same command redoes only the
-// missing packings and gives the identical estimate. Snapshot writing and progress reporting
-// are callbacks: the CLI wires them to io/ and the terminal.
+// one. A `ResultStore` (io::ResumeStore on disk) keeps each finished packing as it completes;
+// rerunning with the same store redoes only the missing packings and gives the identical
+// estimate. Snapshot writing and progress reporting are callbacks: the CLI wires them to io/
+// and the terminal.
 #include <atomic>
 #include <cstdint>
-#include <filesystem>
 #include <functional>
+#include <mutex>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 #include "kernels/packing.hpp"
 #include "resos/fraction_sample.hpp"
@@ -26,23 +26,22 @@
 
 namespace resos {
 
-inline constexpr double default_skip_bound = 0.4;  // b, lower bound on local densities (§7)
+inline constexpr double default_skip_bound = 0.4;  // b, lower bound on local densities (docs/method.md §5)
 
 enum class FractionStatus {
   packed,   // jammed packing, C(z) measured
-  aborted,  // compression stopped at C_i⁺ ≤ A_i (§7): C_{1..i} = A_i exactly
-  skipped,  // A_i ≥ V_i/b: not packed (§7)
+  aborted,  // compression stopped at C_i⁺ ≤ A_i (docs/method.md §5): C_{1..i} = A_i exactly
+  skipped,  // A_i ≥ V_i/b: not packed (docs/method.md §5)
 };
 const char* to_string(FractionStatus status);
 
 struct EstimateOptions {
   int repetitions = 1;                 // R
   std::uint64_t seed = 1;              // fixes every sample and packing
-  bool skip = true;                    // skip and abort (§7); false: pack every fraction fully
+  bool skip = true;                    // skip and abort (docs/method.md §5); false: pack every fraction fully
   double skip_bound = default_skip_bound;
   kernels::PackingOptions packing;     // engine settings; seed, target_density, progress are set per packing
-  std::filesystem::path resume_dir;    // empty: no resume
-  // Repetitions packed side by side (§8), each packing with packing.threads threads (then > 0:
+  // Repetitions packed side by side (docs/method.md §6), each packing with packing.threads threads (then > 0:
   // a worker thread has no OpenMP default to fall back on). The repetitions are independent, so
   // the estimate equals that of one job with the same packing.threads, bit for bit.
   int jobs = 1;
@@ -51,8 +50,8 @@ struct EstimateOptions {
   const std::atomic<bool>* stop = nullptr;
 };
 
-// Thrown when EstimateOptions::stop was raised. The packings finished before are in the resume
-// directory; the one in progress is lost.
+// Thrown when EstimateOptions::stop was raised. The packings finished before are in the result
+// store; the one in progress is lost.
 struct EstimateInterrupted : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -90,9 +89,25 @@ struct FractionOutcome {
   double seconds = 0;                 // packing time (as recorded when resumed)
   long steps = 0;
   bool annealed = false;              // the engine used its annealed settle (PackingOptions::anneal)
-  bool resumed = false;               // read from the resume directory
+  bool resumed = false;               // read from the result store
   std::string device;
   std::vector<std::string> warnings;
+};
+
+// Keeps each fresh packing of an estimate so that a rerun redoes only the missing ones. The
+// method knows only this interface; io::ResumeStore implements it as a resume directory.
+// With jobs > 1, load and save are called from several threads (distinct fractions).
+class ResultStore {
+ public:
+  virtual ~ResultStore() = default;
+  // The kept packing of (repetition, fraction), if any: the sample terms it was packed from
+  // (active, v_active, v_boundary, target_density) and the packing's results, resumed = true.
+  virtual std::optional<FractionOutcome> load(int repetition, int fraction) const = 0;
+  virtual void save(const FractionOutcome& outcome) const = 0;
+  // Names the kept packing of (repetition, fraction) in messages (a file, for io::ResumeStore).
+  virtual std::string where(int repetition, int fraction) const = 0;
+  // Where the packings are kept (the resume directory), for the report and the JSON.
+  virtual std::string location() const = 0;
 };
 
 struct RepetitionOutcome {
@@ -112,8 +127,9 @@ struct FractionSummary {
 };
 
 struct EstimateResult {
+  NumberDistribution distribution;    // the inputs of the run: distribution, setup, options
   Setup setup;
-  EstimateOptions options;            // progress callback cleared
+  EstimateOptions options;            // as run: jobs at most R, progress callback cleared
   std::vector<RepetitionOutcome> repetitions;
   std::vector<FractionSummary> fractions;
   double mean = 0;                    // mean Φ̂ over repetitions
@@ -124,7 +140,7 @@ struct EstimateResult {
   // of the fully packed fractions (0 when none was packed fully).
   double seconds_saved = 0;
   double seconds = 0;                 // wall time of the whole estimate
-  std::string fingerprint;            // of the inputs (resume)
+  std::string resume_dir;             // ResultStore::location() (empty: no store)
   std::vector<std::string> notes;     // e.g. packed local densities below the skip bound b
 };
 
@@ -154,32 +170,69 @@ struct EstimateHooks {
   Packer packer;                                            // empty: default_packer()
   std::function<void(const FractionPacking&)> on_packing;   // after each fresh packing (snapshots)
   std::function<void(const EstimateEvent&)> on_event;       // progress / report
+  const ResultStore* store = nullptr;                       // null: nothing kept, nothing resumed
 };
 
+// One fraction of one repetition in plain values: what run_fraction needs from the setup and
+// from the fractions before it (so that the call can run on its own: a thread, or an MPI rank).
+struct FractionTask {
+  FractionSetup fraction;          // its setup
+  std::size_t n = 0;               // N, spheres per sample
+  std::uint64_t seed = 1;          // the estimate's seed: with (repetition, index) fixes sample and packing
+  int repetition = 0;              // 0-based
+  int position = 1;                // 1-based among the non-empty fractions (1: nothing to skip or abort on)
+  int count = 1;                   // non-empty fractions
+  double container_before = 0;     // C_{1..i−1}
+  double volume_before = 0;        // V_1 + … + V_{i−1}
+  double skip_bound = 0;           // b in use: lowered to the smallest local density packed before
+};
+
+// Runs single fractions of an estimate: samples, skips or aborts, resumes from the store or
+// packs, applies the recursion step and reports the events. Holds what the fractions of one
+// estimate share: the distribution, the options, the hooks, one lock for the hooks (events,
+// snapshots and progress one at a time) and the cancel flag of side-by-side repetitions.
+class FractionRunner {
+ public:
+  // jobs: repetitions in flight side by side (then the packings poll the cancel flag).
+  FractionRunner(const NumberDistribution& psd, const EstimateOptions& options, const EstimateHooks& hooks, int jobs = 1);
+  FractionOutcome run_fraction(const FractionTask& task) const;
+
+  void emit(const EstimateEvent& event) const;  // to hooks.on_event, under the lock
+  void stop_if_asked() const;                   // throws EstimateInterrupted once options.stop is raised
+  void cancel() const { cancelled_ = true; }    // stops the packings in flight at their next progress report
+  bool cancelled() const { return cancelled_; }
+  std::mutex& hook_mutex() const { return hook_mutex_; }
+
+ private:
+  FractionOutcome sample_terms(const FractionTask& task, const FractionSample& sample) const;
+  void resume(FractionOutcome& o, const FractionOutcome& kept) const;
+  void pack(FractionOutcome& o, const FractionTask& task, const FractionSample& sample) const;
+  kernels::PackingOptions packing_options(const FractionOutcome& o, const FractionTask& task) const;
+
+  const NumberDistribution& psd_;
+  const EstimateOptions& options_;
+  const EstimateHooks& hooks_;
+  Packer packer_;
+  int jobs_;
+  mutable std::mutex hook_mutex_;
+  mutable std::atomic<bool> cancelled_{false};
+};
+
+// Throws std::invalid_argument for options the estimate refuses (R < 1, b outside (0, 1], no
+// non-empty fraction, jobs < 1, side-by-side repetitions without packing.threads).
+void check_estimate_options(const Setup& setup, const EstimateOptions& options);
+
 // Runs the estimate. Throws std::invalid_argument for bad options, std::runtime_error for a
-// resume directory holding results of other inputs, and lets the packer's errors through
-// (results finished before are already in the resume directory; with jobs > 1 the packings
-// still running are stopped at their next progress report). With jobs > 1 the packer, the
-// hooks and the events are called from several threads: events, snapshots and progress
-// reports one at a time (under one lock), packers side by side.
+// store holding results of other inputs, and lets the packer's errors through (results
+// finished before are already in the store; with jobs > 1 the packings still running are
+// stopped at their next progress report). With jobs > 1 the packer, the hooks and the events
+// are called from several threads: events, snapshots and progress reports one at a time
+// (under one lock), packers side by side.
 EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& options, const EstimateHooks& hooks = {});
 
-// The inputs a resume directory must match (distribution, setup, N, seed, skip, engine settings)
-// and their fingerprint (64-bit FNV-1a of the canonical JSON, hex).
-nlohmann::json resume_inputs(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& options);
-std::string fingerprint(const nlohmann::json& inputs);
-// Where the result of (repetition, fraction) is kept in a resume directory.
-std::filesystem::path resume_record_path(const std::filesystem::path& dir, int repetition, int fraction);
-// Finished packings kept in a resume directory (records named as resume_record_path names them).
-int resume_record_count(const std::filesystem::path& dir);
-
-// JSON of DESIGN §11. Estimate: `estimate.mean`, `estimate.stderr` (null for R = 1),
-// `fractions_effective`, `seconds`, and `fractions`: one entry per (repetition, fraction), in
-// repetition then size order, with `repetition`, `fraction`, `d_min`, `d_max`, `p`, `active`,
-// `boundary`, `v_active`, `v_boundary`, `container_volume`, `local_density`, `branch`, `status`,
-// `seconds` and what recomputes the estimate (`weight`, `threshold`, `container_plus`,
-// `container`); plus `setup`, `repetitions`, `fraction_summary`, inputs and seed.
-nlohmann::json to_json(const Setup& setup);
-nlohmann::json to_json(const EstimateResult& result);
+// The summary of finished repetitions (counts, mean ± standard error, per-fraction statistics,
+// time saved) and the notes on the skip bound and the boundary windows.
+void summarise(EstimateResult& result);
+std::vector<std::string> estimate_notes(const EstimateResult& result);
 
 }  // namespace resos

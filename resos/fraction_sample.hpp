@@ -1,5 +1,5 @@
 #pragma once
-// The sample of one fraction (DESIGN §4): N diameters by systematic sampling over the
+// The sample of one fraction (docs/method.md §3): N diameters by systematic sampling over the
 // fraction's cdf range (F(t_{i−1}), F(ρ_i·t_i)], split into active spheres (z_j ≤ t_i) and
 // boundary spheres (larger ones that shape the space the active ones fill).
 #include <cstddef>

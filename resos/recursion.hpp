@@ -1,5 +1,5 @@
 #pragma once
-// The RESOS recursion (DESIGN §5–§7) on plain numbers: weights, weighted volumes and containers
+// The RESOS recursion (docs/method.md §4–§5) on plain numbers: weights, weighted volumes and containers
 // of each fraction, the recursion over the fractions, and the skip / abort rules.
 #include <cstddef>
 #include <span>
@@ -13,7 +13,7 @@ enum class Branch {
 };
 const char* to_string(Branch branch);
 
-// One fraction's terms (§5), from its sample and its packing's container volume C(z).
+// One fraction's terms (docs/method.md §4), from its sample and its packing's container volume C(z).
 struct FractionTerms {
   double weight = 0;         // w_i = p_i / L_i
   double volume = 0;         // V_i = w_i·V_act
@@ -42,9 +42,9 @@ double packing_estimate(double total_volume, double container);
 // Φ̂ of fully packed fractions, in increasing size: the recursion from scratch.
 double packing_estimate(std::span<const FractionTerms> fractions);
 
-// §7 skip: with b a lower bound on local densities, C_i⁺ ≤ V_i/b ≤ A_i, so C_{1..i} = A_i.
+// Skip (docs/method.md §5): with b a lower bound on local densities, C_i⁺ ≤ V_i/b ≤ A_i, so C_{1..i} = A_i.
 bool should_skip(double threshold, double volume, double bound);
-// §7 abort: total density at which w_i·(C − V_bnd) ≤ A_i: (V_act + V_bnd)/(A_i/w_i + V_bnd).
+// Abort (docs/method.md §5): total density at which w_i·(C − V_bnd) ≤ A_i: (V_act + V_bnd)/(A_i/w_i + V_bnd).
 double abort_density(double v_active, double v_boundary, double threshold, double weight);
 
 }  // namespace resos

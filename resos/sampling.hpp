@@ -1,5 +1,5 @@
 #pragma once
-// Systematic sampling (DESIGN §4): N diameters at equally spaced quantiles of a cdf range.
+// Systematic sampling (docs/method.md §3): N diameters at equally spaced quantiles of a cdf range.
 #include <cstddef>
 #include <vector>
 

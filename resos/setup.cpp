@@ -293,4 +293,34 @@ Setup make_setup(const NumberDistribution& psd, const SetupOptions& o) {
   return s;
 }
 
+namespace {
+
+bool any_over_limit(const Setup& s) {
+  for (const FractionSetup* f : s.nonempty())
+    if (f->over_limit) return true;
+  return false;
+}
+
+}  // namespace
+
+Setup make_setup_within_limit(const NumberDistribution& psd, const SetupOptions& o) {
+  Setup s = make_setup(psd, o);
+  const bool defaults = !o.fractions && !o.active_share && !o.beta && o.boundaries.empty() && !o.fraction_per_class && !o.equal_weight;
+  if (!defaults || !any_over_limit(s)) return s;
+  for (int m = 2; m <= 12; ++m) {
+    SetupOptions t = o;
+    t.fractions = m;
+    t.active_share = default_active_share;
+    Setup c = make_setup(psd, t);
+    if (any_over_limit(c)) continue;
+    std::ostringstream note;
+    note.precision(4);  // as %.4g
+    note << "the default setup (m = " << s.fractions << ") has a sample over the d_max/L limit; took m = " << m << " at K/N = "
+         << default_active_share << " instead (give --fractions, --active-share or --beta to choose)";
+    c.notes.push_back(note.str());
+    return c;
+  }
+  return s;
+}
+
 }  // namespace resos

@@ -29,13 +29,8 @@ inline constexpr double default_active_share = 0.5;
 // random packings of the size ranges a window holds stay below ~0.74; overestimating φ only
 // overestimates d_max/L (by (φ_guess/φ)^{1/3}: +5 % at φ = 0.64).
 inline constexpr double default_density_guess = 0.74;
-// Largest expected d_max/L of a sample (DESIGN §5's 0.4; the minimum image needs d_max < L/2).
-// The wider the window, the more of the coarse spheres' walls the active spheres feel and the
-// lower (closer to the measured densities) the estimate: Fuller1 / 2 / 3 at N = 50 000 lie
-// +0.6 / +3.3 / +3.6 points above the measurements at 0.25, +0.6 / +1.7 / +2.3 at 0.4 and
-// +0.6 / +1.7 / +1.4 at 0.45 (one repetition each; bench/README.md). (0.25 was the default
-// while the plain contact law jammed samples with a few large boundary spheres as a loose
-// frame; the weighted law packs them, docs/engine.md.)
+// Largest expected d_max/L of a sample (docs/method.md §2; the minimum image needs d_max < L/2).
+// A wider window lowers the estimate towards the measured densities (bench/README.md, "RESOS").
 inline constexpr double default_dmax_over_l_limit = 0.4;
 
 struct SetupOptions {
@@ -106,5 +101,12 @@ Setup make_setup(const NumberDistribution& psd, const SetupOptions& options);
 double active_share_for(double n_p_tau, double beta, int m);
 // The smallest m with N·p(τ)/(1 − K/N)^{m−1} ≥ β; 1 when N·p(τ) ≥ β.
 int fractions_for(double n_p_tau, double beta, double active_share);
+
+// The setup the defaults give, within the d_max/L limit: with none of m, K/N, β, boundaries,
+// per-class or equal-weight given, the default (one packing when N·p(τ) ≥ β,
+// docs/method.md §1) may hold a sample that cannot fit a valid periodic box (Fuller3 at
+// N = 20 000: d_max/L = 0.56). Then the first m = 2 … 12 at the default K/N (β follows) whose
+// samples all stay below the limit is taken, with a note; otherwise make_setup's result.
+Setup make_setup_within_limit(const NumberDistribution& psd, const SetupOptions& options);
 
 }  // namespace resos

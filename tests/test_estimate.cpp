@@ -1,5 +1,5 @@
-// The estimate driver (DESIGN §5–§8): skip/abort agree with packing everything, resume after an
-// interruption gives the identical estimate, the JSON recomputes the estimate. A fake engine
+// The estimate driver (docs/method.md §4–§6): skip/abort agree with packing everything, resume
+// after an interruption gives the identical estimate, the JSON recomputes the estimate. A fake engine
 // whose container volume is a deterministic function of the sample keeps these fast; the real
 // engine runs once at small N.
 #include <doctest/doctest.h>
@@ -22,6 +22,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "io/estimate_json.hpp"
+#include "io/resume_store.hpp"
 #include "resos/estimate.hpp"
 
 #include <unistd.h>
@@ -29,6 +31,9 @@
 namespace fs = std::filesystem;
 using namespace resos;
 using nlohmann::json;
+using resos::io::resume_record_count;
+using resos::io::resume_record_path;
+using resos::io::to_json;
 
 namespace {
 
@@ -118,6 +123,12 @@ FakeEngine engine_for(const Setup& s) {
   FakeEngine e;
   e.setup = &s;
   return e;
+}
+
+// hooks with a resume directory as their store (the store outlives the call).
+EstimateHooks kept_in(EstimateHooks h, const io::ResumeStore& store) {
+  h.store = &store;
+  return h;
 }
 
 fs::path fresh_dir(const std::string& name) {
@@ -265,35 +276,99 @@ TEST_CASE("estimate: resume after an interruption gives the identical estimate")
   const int total = reference_engine.calls;
   REQUIRE(total >= 4);
 
-  o.resume_dir = fresh_dir("resume");
+  const fs::path dir = fresh_dir("resume");
   FakeEngine broken = engine_for(setup);
   broken.fail_after = total / 2;
-  CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, hooks_of(broken)), "fake engine: interrupted", std::runtime_error);
-  CHECK(fs::exists(o.resume_dir / "inputs.json"));
-  CHECK(fs::exists(resume_record_path(o.resume_dir, 0, setup.nonempty().front()->index)));
+  {
+    const io::ResumeStore store(dir, psd, setup, o);
+    CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, kept_in(hooks_of(broken), store)), "fake engine: interrupted", std::runtime_error);
+  }
+  CHECK(fs::exists(dir / "inputs.json"));
+  CHECK(fs::exists(resume_record_path(dir, 0, setup.nonempty().front()->index)));
 
   FakeEngine rest = engine_for(setup);
-  const EstimateResult resumed = estimate(psd, setup, o, hooks_of(rest));
+  const io::ResumeStore store(dir, psd, setup, o);
+  const EstimateResult resumed = estimate(psd, setup, o, kept_in(hooks_of(rest), store));
   CHECK(rest.calls == total - total / 2);  // only what was missing
   CHECK(resumed.resumed == total / 2);
   CHECK(resumed.mean == reference.mean);  // identical, not just close
+  CHECK(resumed.resume_dir == dir.string());
   for (std::size_t r = 0; r < 2; ++r) CHECK(resumed.repetitions[r].estimate == reference.repetitions[r].estimate);
 
   // a third run redoes nothing
   FakeEngine none = engine_for(setup);
-  CHECK(estimate(psd, setup, o, hooks_of(none)).mean == reference.mean);
+  CHECK(estimate(psd, setup, o, kept_in(hooks_of(none), store)).mean == reference.mean);
   CHECK(none.calls == 0);
 
   // other inputs in the same directory are refused
   EstimateOptions other = o;
   other.seed = 6;
-  FakeEngine e = engine_for(setup);
-  CHECK_THROWS_AS((void)estimate(psd, setup, other, hooks_of(e)), std::runtime_error);
+  CHECK_THROWS_WITH_AS(io::ResumeStore(dir, psd, setup, other), doctest::Contains("they differ in 'seed'"), std::runtime_error);
   other = o;
   other.skip = false;
-  CHECK_THROWS_AS((void)estimate(psd, setup, other, hooks_of(e)), std::runtime_error);
+  CHECK_THROWS_AS(io::ResumeStore(dir, psd, setup, other), std::runtime_error);
+  other = o;
+  other.packing.max_kicks = 4;  // part of the protocol: a directory made with other kicks is refused
+  CHECK_THROWS_WITH_AS(io::ResumeStore(dir, psd, setup, other), doctest::Contains("they differ in 'packing'"), std::runtime_error);
+  // a record of other inputs among the kept ones is refused, naming it
+  const fs::path record = resume_record_path(dir, 0, setup.nonempty().front()->index);
+  json r = json::parse(std::ifstream(record));
+  r["fingerprint"] = "0000000000000000";
+  std::ofstream(record) << r.dump();
+  FakeEngine e = engine_for(setup);
+  CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, kept_in(hooks_of(e), store)), doctest::Contains(record.string() + " belongs to a different mixture"),
+                       std::runtime_error);
   CHECK(e.calls == 0);
-  fs::remove_all(o.resume_dir);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("estimate: run_fraction on plain values gives each fraction of the whole estimate") {
+  const auto psd = power_law();
+  const Setup setup = power_law_setup(300);
+  EstimateOptions o;
+  o.repetitions = 2;
+  o.seed = 9;
+  FakeEngine whole = engine_for(setup);
+  const EstimateResult reference = estimate(psd, setup, o, hooks_of(whole));
+  // Each fraction alone, from what the ones before it handed on: C_{1..i−1}, ΣV and the bound b.
+  FakeEngine single = engine_for(setup);
+  const EstimateHooks hooks = hooks_of(single);
+  const FractionRunner runner(psd, o, hooks);
+  const auto fractions = setup.nonempty();
+  for (const auto& rep : reference.repetitions) {
+    FractionTask task;
+    task.n = setup.n, task.seed = o.seed, task.repetition = rep.repetition, task.count = static_cast<int>(fractions.size());
+    task.skip_bound = o.skip_bound;
+    for (std::size_t k = 0; k < fractions.size(); ++k) {
+      const FractionOutcome& expected = rep.fractions[k];
+      task.fraction = *fractions[k];
+      task.position = static_cast<int>(k) + 1;
+      const FractionOutcome o1 = runner.run_fraction(task);
+      CHECK(o1.status == expected.status);
+      CHECK(o1.branch == expected.branch);
+      CHECK(o1.container == expected.container);
+      CHECK(o1.partial_estimate == expected.partial_estimate);
+      CHECK(o1.target_density == expected.target_density);
+      task.container_before = expected.container;
+      task.volume_before += expected.volume;
+      if (expected.status == FractionStatus::packed) task.skip_bound = std::min(task.skip_bound, expected.local_density);
+    }
+  }
+  CHECK(single.calls == whole.calls);
+}
+
+TEST_CASE("estimate: a resume directory of an older protocol block (no max_kicks) is refused, not mixed") {
+  const auto psd = power_law();
+  const Setup setup = power_law_setup(300);
+  EstimateOptions o;
+  const fs::path dir = fresh_dir("old_inputs");
+  { const io::ResumeStore made(dir, psd, setup, o); }
+  json inputs = json::parse(std::ifstream(dir / "inputs.json"));
+  inputs["packing"].erase("max_kicks");  // as written before max_kicks was part of the fingerprint
+  std::ofstream(dir / "inputs.json") << inputs.dump(1);
+  CHECK_THROWS_WITH_AS(io::ResumeStore(dir, psd, setup, o),
+                       doctest::Contains("holds results of a different mixture or options (they differ in 'packing')"), std::runtime_error);
+  fs::remove_all(dir);
 }
 
 TEST_CASE("estimate: a raised stop flag interrupts the run, keeping the finished packings for a resume") {
@@ -314,25 +389,26 @@ TEST_CASE("estimate: a raised stop flag interrupts the run, keeping the finished
 
     std::atomic<bool> stop{false};
     o.stop = &stop;
-    o.resume_dir = fresh_dir("stop" + std::to_string(jobs));
+    const fs::path dir = fresh_dir("stop" + std::to_string(jobs));
+    const io::ResumeStore store(dir, psd, setup, o);
     FakeEngine interrupted = engine_for(setup);
     interrupted.stop = &stop;
     interrupted.stop_on_call = 2;  // the flag goes up during the second packing, which is lost
-    CHECK_THROWS_AS((void)estimate(psd, setup, o, locked_hooks_of(interrupted, engine_mutex)), EstimateInterrupted);
-    CHECK(resume_record_count(o.resume_dir) == 1);
-    std::ofstream(o.resume_dir / "rep0000_fraction0002.json.tmp1234") << "{";  // a record being written
-    std::ofstream(o.resume_dir / "lock");
-    CHECK(resume_record_count(o.resume_dir) == 1);  // counts records only
-    fs::remove(o.resume_dir / "rep0000_fraction0002.json.tmp1234");
+    CHECK_THROWS_AS((void)estimate(psd, setup, o, kept_in(locked_hooks_of(interrupted, engine_mutex), store)), EstimateInterrupted);
+    CHECK(resume_record_count(dir) == 1);
+    std::ofstream(dir / "rep0000_fraction0002.json.tmp1234") << "{";  // a record being written
+    std::ofstream(dir / "lock");
+    CHECK(resume_record_count(dir) == 1);  // counts records only
+    fs::remove(dir / "rep0000_fraction0002.json.tmp1234");
     CHECK(interrupted.calls <= 3);  // at most the other job's packing in flight began after the flag
 
     stop = false;
     FakeEngine rest = engine_for(setup);
-    const EstimateResult resumed = estimate(psd, setup, o, locked_hooks_of(rest, engine_mutex));
+    const EstimateResult resumed = estimate(psd, setup, o, kept_in(locked_hooks_of(rest, engine_mutex), store));
     CHECK(rest.calls == total - 1);
     CHECK(resumed.resumed == 1);
     CHECK(resumed.mean == reference.mean);
-    fs::remove_all(o.resume_dir);
+    fs::remove_all(dir);
   }
 }
 
@@ -418,7 +494,8 @@ TEST_CASE("estimate: an error in one side-by-side repetition stops the others an
   o.seed = 7;
   o.packing.threads = 1;
   o.jobs = 2;
-  o.resume_dir = fresh_dir("jobs_error");
+  const fs::path dir = fresh_dir("jobs_error");
+  const io::ResumeStore store(dir, psd, setup, o);
   std::atomic<int> calls{0};
   std::atomic<bool> stopped_by_progress{false};
   EstimateHooks h;
@@ -444,11 +521,11 @@ TEST_CASE("estimate: an error in one side-by-side repetition stops the others an
     throw std::runtime_error("fake engine: never stopped");
   };
   const auto t0 = std::chrono::steady_clock::now();
-  CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, h), "fake engine: failed", std::runtime_error);
+  CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, kept_in(h, store)), "fake engine: failed", std::runtime_error);
   CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(15));
   CHECK(calls == 2);
   CHECK(stopped_by_progress.load());
-  fs::remove_all(o.resume_dir);
+  fs::remove_all(dir);
 }
 
 TEST_CASE("estimate: a note says when the estimate rests on a fraction whose window leaves coarser classes out") {
@@ -594,7 +671,7 @@ json read_json(const fs::path& p) {
 }  // namespace
 
 TEST_CASE("cli: with no m, K/N or β given, a single sample that cannot fit the box becomes more fractions") {
-  // Fuller3 at N = 20 000: N·p(τ) = 1.8 ≥ β = 1 picks m = 1 (DESIGN §3), a sample with the
+  // Fuller3 at N = 20 000: N·p(τ) = 1.8 ≥ β = 1 picks m = 1 (docs/method.md §1), a sample with the
   // 10 mm beads at d_max/L = 0.56. The default setup then takes more fractions at K/N = 0.5.
   const fs::path dir = fresh_dir("cli_single");
   fs::create_directories(dir);
@@ -658,7 +735,7 @@ TEST_CASE("cli: resos estimate with resume gives the identical estimate and writ
   CHECK(naive.find("systematic error") == std::string::npos);
   const json a = read_json(dir / "a.json");
   const double mean = a.at("estimate").at("mean").get<double>();
-  CHECK(mean > 0.6);  // monodisperse jamming, ~0.64 (DESIGN §12)
+  CHECK(mean > 0.6);  // monodisperse jamming, ~0.64 (data/validation/README.md)
   CHECK(mean < 0.68);
   CHECK(a.at("estimate").at("stderr").is_number());
   CHECK(a.at("fractions").size() == 2);

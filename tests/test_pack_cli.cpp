@@ -1,4 +1,4 @@
-// `resos pack` end to end (DESIGN §11): the JSON contract, snapshots read back by the
+// `resos pack` end to end (docs/cli.md): the JSON contract, snapshots read back by the
 // independent checker (scripts/check_snapshot.py, h5py), and bad input.
 #include <doctest/doctest.h>
 
@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "kernels/packing.hpp"
 #include "tests/test_support.hpp"
 
 #ifdef RESOS_BINARY
@@ -96,7 +97,7 @@ TEST_CASE("pack_cli: the JSON holds the contract keys, φ = sphere volume / L³,
   CHECK(j.at("n").get<long>() == 300);
   CHECK(j.at("seed").get<long>() == 7);
   const double phi = j.at("packing_density").get<double>();
-  CHECK(phi > 0.6);  // equal spheres jam near 0.64 (DESIGN §12)
+  CHECK(phi > 0.6);  // equal spheres jam near 0.64 (data/validation/README.md)
   CHECK(phi < 0.66);
   const double overlap = j.at("max_relative_overlap").get<double>();
   CHECK(overlap >= 0);
@@ -115,6 +116,12 @@ TEST_CASE("pack_cli: the JSON holds the contract keys, φ = sphere volume / L³,
   // The protocol's settings are recorded with the result.
   CHECK(j.at("options").at("initial_density").get<double>() == 0.70);
   CHECK(j.at("options").at("max_kicks").get<int>() == 8);
+  // The same protocol block as estimate --json and the resume fingerprint (io::to_json(PackingOptions)).
+  const resos::kernels::PackingOptions defaults;
+  CHECK(j.at("options").at("refine_budget").get<long>() == defaults.refine_budget);
+  CHECK(j.at("options").at("jam_ratio").get<double>() == defaults.jam_ratio);
+  CHECK(j.at("options").at("max_steps").get<long>() == defaults.max_steps);
+  CHECK(j.at("options").at("accuracy").get<std::string>() == "fast");
   // No annealed settle by default; the weighted contact law.
   CHECK(j.at("options").at("anneal").get<std::string>() == "off");
   CHECK(j.at("options").at("contact_law").get<std::string>() == "weighted");
@@ -240,7 +247,7 @@ TEST_CASE("pack_cli: bad input fails with an error and leaves no JSON or snapsho
   }
 }
 
-// DESIGN §11: "non-zero with a one-line error on bad input". Command-line values rejected by
+// docs/cli.md: "non-zero with a one-line error on bad input". Command-line values rejected by
 // CLI11's validators in app/cmd_pack.cpp (ExistingFile, Range, IsMember) are reported by CLI11's
 // default failure message: two lines ("...\nRun with --help for more information.") without the
 // "resos: error:" prefix, exit status 105. Engine/app bug reported to the lead; may_fail until fixed.

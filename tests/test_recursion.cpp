@@ -1,4 +1,4 @@
-// The recursion, weights, skip and abort rules (DESIGN §5–§7) on known values.
+// The recursion, weights, skip and abort rules (docs/method.md §4–§5) on known values.
 #include <doctest/doctest.h>
 
 #include <stdexcept>
@@ -49,7 +49,7 @@ TEST_CASE("recursion: C_{1..i} = max(C_i⁺, C_{1..i−1} + V_i) and the branche
   CHECK(f.branch == Branch::floating);
 }
 
-TEST_CASE("recursion: skip and abort thresholds (§7)") {
+TEST_CASE("recursion: skip and abort thresholds (docs/method.md §5)") {
   // skip when A_i ≥ V_i/b
   CHECK(should_skip(2.5, 1.0, 0.4));
   CHECK_FALSE(should_skip(2.4, 1.0, 0.4));

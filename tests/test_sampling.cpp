@@ -1,4 +1,4 @@
-// Systematic sampling of one fraction (DESIGN §4): active counts within 1 of N·R_i, their
+// Systematic sampling of one fraction (docs/method.md §3): active counts within 1 of N·R_i, their
 // mean over ξ equal to N·R_i, every interval's count within 1 of its expectation.
 #include <doctest/doctest.h>
 
