@@ -316,8 +316,8 @@ TEST_CASE("estimate: resume after an interruption gives the identical estimate")
   r["fingerprint"] = "0000000000000000";
   std::ofstream(record) << r.dump();
   FakeEngine e = engine_for(setup);
-  CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, kept_in(hooks_of(e), store)), doctest::Contains(record.string() + " belongs to a different mixture"),
-                       std::runtime_error);
+  const std::string refusal = record.string() + " belongs to a different mixture";
+  CHECK_THROWS_WITH_AS((void)estimate(psd, setup, o, kept_in(hooks_of(e), store)), doctest::Contains(refusal.c_str()), std::runtime_error);
   CHECK(e.calls == 0);
   fs::remove_all(dir);
 }

@@ -2,6 +2,7 @@
 // time), and each error figure agrees with the estimate and measurement it is quoted from.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -52,7 +53,13 @@ TEST_CASE("systematic_error: the report's line and the window note are built fro
         "N = 50 000, Fuller1 and Fuller3 by 0.25 and 1.0 at N = 10^6 (with --accuracy fast the three by 0.1 to 0.9) (bench/README.md; "
         "docs/method.md, \"Choosing N\")");
   const std::string line = systematic_error_line();
-  for (const auto& e : systematic_errors()) CHECK(line.find(points_text(e.points)) != std::string::npos);
+  // Each group's smallest and largest figure is quoted (the 10^6 standard group lists both).
+  for (const auto& e : systematic_errors()) {
+    double lo = e.points, hi = e.points;
+    for (const auto& other : systematic_errors())
+      if (std::string(other.group) == e.group) lo = std::min(lo, other.points), hi = std::max(hi, other.points);
+    if (e.points == lo || e.points == hi) CHECK(line.find(points_text(e.points)) != std::string::npos);
+  }
   CHECK(window_effect_text() ==
         "Fuller3 by 0.9 points when its coarsest beads enter, the wide example by about 1.2 points per doubling of rho: bench/README.md");
 }
