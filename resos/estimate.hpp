@@ -191,6 +191,7 @@ struct FractionTask {
 // packs, applies the recursion step and reports the events. Holds what the fractions of one
 // estimate share: the distribution, the options, the hooks, one lock for the hooks (events,
 // snapshots and progress one at a time) and the cancel flag of side-by-side repetitions.
+// It keeps references: psd, options and hooks must outlive it.
 class FractionRunner {
  public:
   // jobs: repetitions in flight side by side (then the packings poll the cancel flag).
@@ -199,7 +200,9 @@ class FractionRunner {
 
   void emit(const EstimateEvent& event) const;  // to hooks.on_event, under the lock
   void stop_if_asked() const;                   // throws EstimateInterrupted once options.stop is raised
-  void cancel() const { cancelled_ = true; }    // stops the packings in flight at their next progress report
+  // Stops the packings in flight at their next progress report (by an exception the estimate's
+  // loop catches).
+  void cancel() const { cancelled_ = true; }
   bool cancelled() const { return cancelled_; }
   std::mutex& hook_mutex() const { return hook_mutex_; }
 
@@ -222,8 +225,8 @@ class FractionRunner {
 // non-empty fraction, jobs < 1, side-by-side repetitions without packing.threads).
 void check_estimate_options(const Setup& setup, const EstimateOptions& options);
 
-// Runs the estimate. Throws std::invalid_argument for bad options, std::runtime_error for a
-// store holding results of other inputs, and lets the packer's errors through (results
+// Runs the estimate. Throws std::invalid_argument for bad options (check_estimate_options),
+// std::runtime_error for a kept packing of another sample or other inputs, and lets the packer's errors through (results
 // finished before are already in the store; with jobs > 1 the packings still running are
 // stopped at their next progress report). With jobs > 1 the packer, the hooks and the events
 // are called from several threads: events, snapshots and progress reports one at a time
