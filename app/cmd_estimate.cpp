@@ -387,6 +387,7 @@ std::function<void(const FractionPacking&)> snapshot_writer(const EstimateArgs& 
   return [&a, &mixture, path, &setup](const FractionPacking& p) {
     char name[64];
     std::snprintf(name, sizeof name, "rep%04d_fraction%04d.h5", p.outcome.repetition, p.outcome.fraction);
+    const std::vector<std::int32_t> ids = fraction_ids(setup, p.sample.diameter);  // the snapshot holds spans
     io::Snapshot s;
     s.box_length = p.packing.box_length;
     s.x = p.packing.x;
@@ -394,7 +395,7 @@ std::function<void(const FractionPacking&)> snapshot_writer(const EstimateArgs& 
     s.z = p.packing.z;
     s.diameter = p.sample.diameter;
     s.active = p.sample.active;
-    s.fraction = fraction_ids(setup, p.sample.diameter);
+    s.fraction = ids;
     s.unit = mixture.unit;
     s.text_parameters = {{"command", "resos estimate"}, {"mixture", mixture.name}, {"source", path}, {"status", to_string(p.outcome.status)}};
     s.number_parameters = {{"repetition", p.outcome.repetition},       {"fraction", p.outcome.fraction},
