@@ -24,6 +24,7 @@
 
 #include "app/commands.hpp"
 #include "app/engine_flags.hpp"
+#include "app/option_checks.hpp"
 #include "app/progress_line.hpp"
 #include "io/json_file.hpp"
 #include "io/mixture_file.hpp"
@@ -142,58 +143,42 @@ struct EstimateArgs : SetupArgs {
   bool quiet = false;
 };
 
-// "inf" / "infinity" (any case) or a number ≥ 1.
+// "inf" / "infinity" (any case) or a number ≥ 1 (checks::parse_ratio).
 double parse_ratio(const std::string& text) {
-  std::string t = text;
-  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (t == "inf" || t == "infinity") return std::numeric_limits<double>::infinity();
-  std::size_t used = 0;
   double x = 0;
-  try {
-    x = std::stod(t, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != t.size() || !(x >= 1.0)) throw std::invalid_argument("--boundary-ratio " + text + ": ρ must be a number ≥ 1 or inf");
+  if (const std::string problem = checks::parse_ratio(text, x); !problem.empty()) throw std::invalid_argument("--boundary-ratio: " + problem);
   return x;
 }
 
-// "0.5,1,2" (commas or spaces) → diameters.
+// "0.5,1,2" (commas or blanks) → diameters (checks::parse_positive_list).
 std::vector<double> parse_list(const std::string& text) {
   std::vector<double> out;
-  std::string t = text;
-  std::replace(t.begin(), t.end(), ',', ' ');
-  std::istringstream in(t);
-  std::string item;
-  while (in >> item) {
-    std::size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size()) throw std::invalid_argument("--boundaries: '" + item + "' is not a number");
-    out.push_back(x);
-  }
-  if (out.empty()) throw std::invalid_argument("--boundaries: give a list of diameters, e.g. 0.5,1,2");
+  if (const std::string problem = checks::parse_positive_list(text, out); !problem.empty()) throw std::invalid_argument("--boundaries: " + problem);
   return out;
 }
 
 void add_setup_options(CLI::App* cmd, SetupArgs& a) {
-  cmd->add_option("--n", a.n, "spheres per packing N (default 50000)");
-  a.fractions_option = cmd->add_option("--fractions", a.fractions, "number of fractions m");
-  a.active_share_option = cmd->add_option("--active-share", a.active_share, "active share K/N in (0, 1) (default 0.5 when m is not given)");
+  using checks::Bound;
+  constexpr double huge = std::numeric_limits<double>::max();
+  cmd->add_option("--n", a.n, "spheres per packing N (default 50000)")->transform(checks::integer(2, 100'000'000));
+  a.fractions_option = cmd->add_option("--fractions", a.fractions, "number of fractions m")->transform(checks::integer(1, max_fractions));
+  a.active_share_option = cmd->add_option("--active-share", a.active_share, "active share K/N in (0, 1) (default 0.5 when m is not given)")
+                              ->check(checks::real(0.0, Bound::open, 1.0, Bound::open));
   a.beta_option = cmd->add_option("--beta", a.beta,
-                                  "mean count β of the largest class in the last sample (default 1: the smallest that guarantees one)");
-  cmd->add_option("--boundaries", a.boundaries, "user fraction boundaries t_1,…,t_{m−1} (diameters in the mixture's unit)");
+                                  "mean count β of the largest class in the last sample (default 1: the smallest that guarantees one)")
+                      ->check(checks::real(0.0, Bound::open, huge, Bound::closed));
+  cmd->add_option("--boundaries", a.boundaries, "user fraction boundaries t_1,…,t_{m−1} (diameters in the mixture's unit)")
+      ->check(checks::positive_list());
   cmd->add_flag("--fraction-per-class", a.fraction_per_class, "one fraction per class of the PSD");
   cmd->add_flag("--equal-weight", a.equal_weight, "equal-weight fractions t_i = F⁻¹(i/m) (needs --fractions)");
-  cmd->add_option("--dmax-over-l", a.dmax_over_l, "limit of the expected d_max/L that sets each boundary window (default 0.4)");
-  cmd->add_option("--boundary-ratio", a.boundary_ratio, "boundary window ρ for every fraction, ≥ 1, or inf for (t_{i−1}, T] (overrides the limit)");
-  cmd->add_option("--density-guess", a.density_guess, "packing density assumed to estimate L before packing (default 0.74)");
+  cmd->add_option("--dmax-over-l", a.dmax_over_l, "limit of the expected d_max/L that sets each boundary window, in (0, 0.5] (default 0.4)")
+      ->check(checks::real(0.0, Bound::open, 0.5, Bound::closed));
+  cmd->add_option("--boundary-ratio", a.boundary_ratio, "boundary window ρ for every fraction, ≥ 1, or inf for (t_{i−1}, T] (overrides the limit)")
+      ->check(checks::ratio());
+  cmd->add_option("--density-guess", a.density_guess, "packing density assumed to estimate L before packing, in (0, 1] (default 0.74)")
+      ->check(checks::real(0.0, Bound::open, 1.0, Bound::closed));
   cmd->add_flag("--no-boundary", a.no_boundary, "pack the active spheres only (naive hierarchical estimate)");
-  cmd->add_option("--json", a.json, "write the results as JSON to FILE");
+  cmd->add_option("--json", a.json, "write the results as JSON to FILE")->check(checks::output_file());
 }
 
 SetupOptions setup_options(const SetupArgs& a) {
@@ -572,23 +557,27 @@ void add_estimate_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("estimate", "the RESOS estimate of the packing density (mean ± standard error over repetitions)");
   cmd->add_option("mixture", args->mixture, "mixture file (TOML); default: the built-in example");
   add_setup_options(cmd, *args);
-  cmd->add_option("--repeat", args->repeat, "repetitions R (default 1)")->check(CLI::Range(1, 100000));
-  cmd->add_option("--seed", args->seed, "seed of samples and packings (default 1)");
-  cmd->add_option("--threads", args->threads, "threads (default: all)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--repeat", args->repeat, "repetitions R (default 1)")->transform(checks::integer(1, 100000));
+  cmd->add_option("--seed", args->seed, "seed of samples and packings (default 1)")->transform(checks::seed());
+  cmd->add_option("--threads", args->threads, "threads (default: all)")->transform(checks::integer(0, checks::max_threads));
   cmd->add_option("--jobs", args->jobs, "repetitions packed side by side, sharing the threads (default 1; the estimate equals --jobs 1 with --threads threads/jobs)")
-      ->check(CLI::Range(1, 4096));
-  cmd->add_option("--snapshots", args->snapshots, "write one H5MD snapshot (+ XDMF) per fraction packing into DIR");
+      ->transform(checks::integer(1, 4096));
+  cmd->add_option("--snapshots", args->snapshots, "write one H5MD snapshot (+ XDMF) per fraction packing into DIR")->check(checks::output_folder());
   cmd->add_option("--resume", args->resume,
-                  "keep each finished packing in DIR and reuse what is there (default: .resos-resume/FINGERPRINT, removed once the run completes)");
+                  "keep each finished packing in DIR and reuse what is there (default: .resos-resume/FINGERPRINT, removed once the run completes)")
+      ->check(checks::output_folder());
   cmd->add_flag("--no-resume", args->no_resume, "keep no finished packings on disk (an interruption loses them)");
   cmd->add_flag("--no-skip", args->no_skip, "pack every fraction fully (no skip, no abort)");
-  cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping (default 0.4; lowered to the smallest local density packed so far)");
-  cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing (default 1e-4)");
+  cmd->add_option("--skip-bound", args->skip_bound, "lower bound b on local densities for skipping, in (0, 1] (default 0.4; lowered to the smallest local density packed so far)")
+      ->check(checks::real(0.0, checks::Bound::open, 1.0, checks::Bound::closed));
+  cmd->add_option("--overlap", args->overlap, "largest relative overlap of a valid packing, in (0, 1) (default 1e-4)")
+      ->check(checks::real(0.0, checks::Bound::open, 1.0, checks::Bound::open));
   add_device_option(cmd, args->device);
   add_anneal_option(cmd, args->anneal);
   add_contact_law_option(cmd, args->contact_law);
   add_accuracy_option(cmd, args->accuracy);
-  cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate");
+  cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate")
+      ->check(CLI::IsMember({"file", "simulate"}));
   cmd->add_flag("--quiet", args->quiet, "no setup table or progress lines");
   cmd->callback([args] { run_estimate(*args); });
 }

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.hpp"
+#include "app/option_checks.hpp"
 #include "io/json_file.hpp"
 #include "io/mixture_file.hpp"
 #include "models/eigen_density.hpp"
@@ -147,6 +148,21 @@ void run_models(const ModelsArgs& a) {
   }
 }
 
+// --K at parse time, with parse_compaction_index's message.
+CLI::Validator compaction_index_check() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        try {
+          (void)parse_compaction_index(text);
+        } catch (const std::invalid_argument& e) {
+          const std::string what = e.what();
+          return what.substr(what.find(' ') + 1);  // CLI11 names the option
+        }
+        return {};
+      },
+      "NUMBER or inf");
+}
+
 }  // namespace
 
 void add_models_command(CLI::App& app) {
@@ -154,15 +170,16 @@ void add_models_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("models", "analytical packing models (CPM, LPDM, LMPM, Toufar) side by side");
   cmd->add_option("mixture", args->mixture, "mixture file (TOML); default: the built-in example");
   cmd->add_option("--K", args->compaction_index,
-                  "CPM compaction index: 4.1 simple pouring, 9 vibration + compression (default), inf: virtual packing density");
+                  "CPM compaction index: 4.1 simple pouring, 9 vibration + compression (default), inf: virtual packing density")
+      ->check(compaction_index_check());
   cmd->add_option("--eigen", args->eigen,
                   "eigen-densities: file (from the mixture file, default) or simulate (one engine packing per distinct class shape)")
       ->check(CLI::IsMember({"file", "simulate"}));
-  cmd->add_option("--eigen-cache", args->eigen_cache, "folder that keeps simulated eigen-densities between runs");
-  cmd->add_option("--json", args->json, "write the results as JSON to FILE");
-  cmd->add_option("--n", args->n, "spheres per eigen-density simulation (default 10000)")->check(CLI::Range(2, 100'000'000));
-  cmd->add_option("--seed", args->seed, "seed of the eigen-density simulations (default 1)");
-  cmd->add_option("--threads", args->threads, "threads (default: all)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--eigen-cache", args->eigen_cache, "folder that keeps simulated eigen-densities between runs")->check(checks::output_folder());
+  cmd->add_option("--json", args->json, "write the results as JSON to FILE")->check(checks::output_file());
+  cmd->add_option("--n", args->n, "spheres per eigen-density simulation (default 10000)")->transform(checks::integer(2, 100'000'000));
+  cmd->add_option("--seed", args->seed, "seed of the eigen-density simulations (default 1)")->transform(checks::seed());
+  cmd->add_option("--threads", args->threads, "threads (default: all)")->transform(checks::integer(0, checks::max_threads));
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
   cmd->callback([args] { run_models(*args); });
 }

@@ -14,6 +14,7 @@
 
 #include "app/commands.hpp"
 #include "app/engine_flags.hpp"
+#include "app/option_checks.hpp"
 #include "app/progress_line.hpp"
 #include "io/json_file.hpp"
 #include "io/mixture_file.hpp"
@@ -158,26 +159,40 @@ void run_pack(const PackArgs& a) {
   }
 }
 
+// --snapshot FILE: neither FILE nor its FILE.xdmf sidecar may be something other than a file.
+CLI::Validator snapshot_file() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        for (const std::string& path : {text, io::xdmf_path(text).string()}) {
+          std::string copy = path;
+          if (std::string problem = checks::output_file()(copy); !problem.empty()) return problem;
+        }
+        return {};
+      },
+      "FILE");
+}
+
 }  // namespace
 
 void add_pack_command(CLI::App& app) {
+  using checks::Bound;
   auto args = std::make_shared<PackArgs>();
   CLI::App* cmd = app.add_subcommand("pack", "one direct packing of a sample of the whole PSD");
-  cmd->add_option("mixture", args->mixture, "mixture file (TOML, DESIGN §2); default: the built-in example")
+  cmd->add_option("mixture", args->mixture, "mixture file (TOML, docs/mixture-format.md); default: the built-in example")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--n", args->n, "number of spheres (default 10000)")->check(CLI::Range(std::size_t{2}, std::size_t{100'000'000}));
-  cmd->add_option("--seed", args->seed, "random seed (default 1)");
-  cmd->add_option("--threads", args->threads, "threads (default: all cores)")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--json", args->json, "write the result as JSON to FILE");
-  cmd->add_option("--snapshot", args->snapshot, "write an H5MD snapshot FILE.h5 (+ FILE.xdmf for ParaView)");
+  cmd->add_option("--n", args->n, "number of spheres (default 10000)")->transform(checks::integer(2, 100'000'000));
+  cmd->add_option("--seed", args->seed, "random seed (default 1)")->transform(checks::seed());
+  cmd->add_option("--threads", args->threads, "threads (default: all cores)")->transform(checks::integer(0, checks::max_threads));
+  cmd->add_option("--json", args->json, "write the result as JSON to FILE")->check(checks::output_file());
+  cmd->add_option("--snapshot", args->snapshot, "write an H5MD snapshot FILE.h5 (+ FILE.xdmf for ParaView)")->check(snapshot_file());
   cmd->add_option("--overlap", args->overlap, "validity: largest relative overlap allowed (default 1e-4)")
-      ->check(CLI::Range(1e-12, 0.1));
+      ->check(checks::real(1e-12, Bound::closed, 0.1, Bound::closed));
   cmd->add_option("--density-tolerance", args->density_tolerance, "bisection gap on the density, relative (default by accuracy)")
-      ->check(CLI::Range(1e-9, 0.1));
+      ->check(checks::real(1e-9, Bound::closed, 0.1, Bound::closed));
   add_accuracy_option(cmd, args->accuracy);
-  cmd->add_option("--target", args->target, "stop at the first valid state with this packing density")->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--target", args->target, "stop at the first valid state with this packing density")->check(checks::real(0.0, Bound::closed, 1.0, Bound::closed));
   cmd->add_option("--initial-density", args->initial_density, "packing density of the random start that is quenched (default 0.70)")
-      ->check(CLI::Range(0.3, 1.5));
+      ->check(checks::real(0.3, Bound::closed, 1.5, Bound::closed));
   add_anneal_option(cmd, args->anneal);
   add_contact_law_option(cmd, args->contact_law);
   add_device_option(cmd, args->device);

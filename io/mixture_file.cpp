@@ -1,4 +1,4 @@
-// Mixture file reader (DESIGN §2, docs/mixture-format.md). Checks every key and value before
+// Mixture file reader (docs/mixture-format.md). Checks every key and value before
 // building the Mixture, so each problem is reported with the file, line and key it comes from.
 #include "io/mixture_file.hpp"
 
@@ -210,6 +210,11 @@ class Parser {
   }
 
   PsdSpec parse_psd(const toml::table& t, const std::string& prefix, int line) const;
+  void parse_discrete(const toml::table& t, const std::string& prefix, PsdSpec& psd) const;
+  void parse_sieve(const toml::table& t, const std::string& prefix, bool csv, PsdSpec& psd) const;
+  void parse_law(const toml::table& t, const std::string& prefix, PsdSpec& psd) const;
+  std::pair<int, std::string> locate(const toml::table& psd_table, const PsdSpec& psd, const std::string& prefix, double d) const;
+  void check_number_distribution(const Mixture& m, const toml::array& components) const;
   Component parse_component(const toml::table& t, const std::string& prefix, bool single) const;
 };
 
@@ -264,68 +269,86 @@ PsdSpec Parser::parse_psd(const toml::table& t, const std::string& prefix, int l
     if (!ok) fail(line_of(*b), prefix + "basis", "unknown basis " + in_quotes(*b->value<std::string>()) + " (known: mass, volume, number)");
   }
   if (const toml::node* c = t.get("classes_per_decade")) psd.classes_per_decade = classes_per_decade(*c, prefix + "classes_per_decade");
-  auto get = [&](const char* key) -> const toml::node* { return t.get(key); };
-
-  switch (info->law) {
-    case PsdLaw::discrete: {
-      const Numbers d = numbers(*get("diameters"), prefix + "diameters", 'p');
-      const Numbers s = numbers(*get("shares"), prefix + "shares", 'n');
-      if (s.values.size() != d.values.size())
-        fail(s.line, prefix + "shares", std::to_string(s.values.size()) + " shares for " + std::to_string(d.values.size()) + " diameters");
-      check_shares_sum(s, prefix + "shares", "the shares of the diameters");
-      psd.diameters = d.values;
-      psd.shares = s.values;
-      if (const toml::node* e = get("eigen_densities")) {
-        const Numbers ed = numbers(*e, prefix + "eigen_densities", 'e');
-        if (ed.values.size() != d.values.size())
-          fail(ed.line, prefix + "eigen_densities",
-               std::to_string(ed.values.size()) + " values for " + std::to_string(d.values.size()) + " diameters");
-        psd.eigen_densities = ed.values;
-      }
-      break;
-    }
-    case PsdLaw::sieve: {
-      if (type == "csv") {
-        const toml::node& f = *get("file");
-        std::filesystem::path path = string(f, prefix + "file");
-        if (path.empty()) fail(line_of(f), prefix + "file", "is empty");
-        if (path.is_relative()) path = base_dir_ / path;
-        if (!std::filesystem::is_regular_file(path))
-          fail(line_of(f), prefix + "file", "cannot open CSV table " + in_quotes(path.string()));
-        const PsdSpec table = read_psd_csv(path);
-        psd.sizes = table.sizes;
-        psd.passing = table.passing;
-        psd.csv_file = table.csv_file;
-      } else {
-        const Numbers s = numbers(*get("sizes"), prefix + "sizes", 'p');
-        Numbers p = numbers(*get("passing"), prefix + "passing", 'n');
-        check_cumulative(file_, s, p, prefix + "sizes", prefix + "passing");
-        psd.sizes = s.values;
-        psd.passing = p.values;
-      }
-      if (const toml::node* m = get("d_min")) {
-        psd.d_min = positive(*m, prefix + "d_min");
-        if (!(psd.d_min < psd.sizes.front()))
-          fail(line_of(*m), prefix + "d_min",
-               "the lower end of the finest class (" + str(psd.d_min) + ") must be below the first size (" + str(psd.sizes.front()) + ")");
-      }
-      break;
-    }
-    default: {
-      const char* law_keys[] = {"d_prime", "n", "median", "sigma", "q"};
-      double* fields[] = {&psd.d_prime, &psd.n, &psd.median, &psd.sigma, &psd.q};
-      for (int i = 0; i < 5; ++i)
-        if (const toml::node* n = get(law_keys[i])) *fields[i] = positive(*n, prefix + law_keys[i]);
-      const toml::node* lo = get("d_min");
-      const toml::node* hi = get("d_max");
-      psd.d_max = positive(*hi, prefix + "d_max");
-      if (lo) psd.d_min = info->law == PsdLaw::andreasen ? non_negative(*lo, prefix + "d_min") : positive(*lo, prefix + "d_min");
-      if (lo && !(psd.d_min < psd.d_max))
-        fail(line_of(*lo), prefix + "d_min", "d_min (" + str(psd.d_min) + ") must be below d_max (" + str(psd.d_max) + ")");
-      break;
-    }
-  }
+  if (info->law == PsdLaw::discrete)
+    parse_discrete(t, prefix, psd);
+  else if (info->law == PsdLaw::sieve)
+    parse_sieve(t, prefix, type == "csv", psd);
+  else
+    parse_law(t, prefix, psd);
   return psd;
+}
+
+void Parser::parse_discrete(const toml::table& t, const std::string& prefix, PsdSpec& psd) const {
+  const Numbers d = numbers(*t.get("diameters"), prefix + "diameters", 'p');
+  const Numbers s = numbers(*t.get("shares"), prefix + "shares", 'n');
+  if (s.values.size() != d.values.size())
+    fail(s.line, prefix + "shares", std::to_string(s.values.size()) + " shares for " + std::to_string(d.values.size()) + " diameters");
+  check_shares_sum(s, prefix + "shares", "the shares of the diameters");
+  psd.diameters = d.values;
+  psd.shares = s.values;
+  if (const toml::node* e = t.get("eigen_densities")) {
+    const Numbers ed = numbers(*e, prefix + "eigen_densities", 'e');
+    if (ed.values.size() != d.values.size())
+      fail(ed.line, prefix + "eigen_densities", std::to_string(ed.values.size()) + " values for " + std::to_string(d.values.size()) + " diameters");
+    psd.eigen_densities = ed.values;
+  }
+}
+
+void Parser::parse_sieve(const toml::table& t, const std::string& prefix, bool csv, PsdSpec& psd) const {
+  if (csv) {
+    const toml::node& f = *t.get("file");
+    std::filesystem::path path = string(f, prefix + "file");
+    if (path.empty()) fail(line_of(f), prefix + "file", "is empty");
+    if (path.is_relative()) path = base_dir_ / path;
+    if (!std::filesystem::is_regular_file(path)) fail(line_of(f), prefix + "file", "cannot open CSV table " + in_quotes(path.string()));
+    const PsdSpec table = read_psd_csv(path);
+    psd.sizes = table.sizes;
+    psd.passing = table.passing;
+    psd.csv_file = table.csv_file;
+  } else {
+    const Numbers s = numbers(*t.get("sizes"), prefix + "sizes", 'p');
+    Numbers p = numbers(*t.get("passing"), prefix + "passing", 'n');
+    check_cumulative(file_, s, p, prefix + "sizes", prefix + "passing");
+    psd.sizes = s.values;
+    psd.passing = p.values;
+  }
+  if (const toml::node* m = t.get("d_min")) {
+    psd.d_min = positive(*m, prefix + "d_min");
+    if (!(psd.d_min < psd.sizes.front()))
+      fail(line_of(*m), prefix + "d_min",
+           "the lower end of the finest class (" + str(psd.d_min) + ") must be below the first size (" + str(psd.sizes.front()) + ")");
+  }
+}
+
+void Parser::parse_law(const toml::table& t, const std::string& prefix, PsdSpec& psd) const {
+  const char* law_keys[] = {"d_prime", "n", "median", "sigma", "q"};
+  double* fields[] = {&psd.d_prime, &psd.n, &psd.median, &psd.sigma, &psd.q};
+  for (int i = 0; i < 5; ++i)
+    if (const toml::node* n = t.get(law_keys[i])) *fields[i] = positive(*n, prefix + law_keys[i]);
+  const toml::node* lo = t.get("d_min");
+  psd.d_max = positive(*t.get("d_max"), prefix + "d_max");
+  if (lo) psd.d_min = psd.law == PsdLaw::andreasen ? non_negative(*lo, prefix + "d_min") : positive(*lo, prefix + "d_min");
+  if (lo && !(psd.d_min < psd.d_max))
+    fail(line_of(*lo), prefix + "d_min", "d_min (" + str(psd.d_min) + ") must be below d_max (" + str(psd.d_max) + ")");
+}
+
+// The key and line of the value that gave a class of diameter d in a component's PSD: the
+// listed diameter or sieve size, the CSV file, or the nearer end of an analytic law's range.
+std::pair<int, std::string> Parser::locate(const toml::table& psd_table, const PsdSpec& psd, const std::string& prefix, double d) const {
+  auto element = [&](const char* key, const std::vector<double>& values) -> std::pair<int, std::string> {
+    const toml::array* a = psd_table.get(key) ? psd_table.get(key)->as_array() : nullptr;
+    for (std::size_t k = 0; a && k < values.size() && k < a->size(); ++k)
+      if (values[k] == d) return {line_of(*a->get(k)), prefix + key + "[" + std::to_string(k + 1) + "]"};
+    return {line_of(psd_table), prefix + key};
+  };
+  auto at_key = [&](const char* key) -> std::pair<int, std::string> {
+    const toml::node* n = psd_table.get(key);
+    return {n ? line_of(*n) : line_of(psd_table), prefix + key};
+  };
+  if (psd.law == PsdLaw::discrete) return element("diameters", psd.diameters);
+  if (psd.law == PsdLaw::sieve) return psd.csv_file.empty() ? element("sizes", psd.sizes) : at_key("file");
+  const bool nearer_top = !(psd.d_min > 0.0) || std::abs(std::log(d / psd.d_max)) <= std::abs(std::log(d / psd.d_min));
+  return at_key(nearer_top ? "d_max" : "d_min");
 }
 
 Component Parser::parse_component(const toml::table& t, const std::string& prefix, bool single) const {
@@ -422,7 +445,21 @@ Mixture Parser::parse(std::string_view text) {
       fail(psd ? line_of(*psd) : m.components[i].line, "component[" + std::to_string(i + 1) + "].psd", e.what());
     }
   }
+  check_number_distribution(m, *arr);
   return m;
+}
+
+// Every class must be representable in the number distribution: a diameter whose weight
+// share/d³ overflows or vanishes, or a share lost to the size ratio, is an error at its key.
+void Parser::check_number_distribution(const Mixture& m, const toml::array& components) const {
+  try {
+    (void)number_distribution(m);
+  } catch (const ClassRangeError& e) {
+    const auto i = static_cast<std::size_t>(e.component);
+    const toml::table& psd_table = *components.get(i)->as_table()->get("psd")->as_table();
+    const auto [line, key] = locate(psd_table, m.components[i].psd, "component[" + std::to_string(i + 1) + "].psd.", e.diameter);
+    fail(line, key, e.what());
+  }
 }
 
 // --- CSV tables --------------------------------------------------------------------------

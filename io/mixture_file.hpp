@@ -1,5 +1,5 @@
 #pragma once
-// The mixture file (DESIGN §2, docs/mixture-format.md): TOML with [[component]] tables, each
+// The mixture file (docs/mixture-format.md): TOML with [[component]] tables, each
 // with a PSD given as discrete diameters, a sieve curve, a laser-granulometry CSV table or an
 // analytic law. Every bad input is an InputError naming the file, the line and the key.
 #include <filesystem>

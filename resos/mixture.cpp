@@ -1,5 +1,5 @@
-// Discretisation of a mixture's PSDs into size classes and the conversions of DESIGN §2:
-// mass share → volume share → number weight.
+// Discretisation of a mixture's PSDs into size classes and the conversions of
+// docs/mixture-format.md: mass share → volume share → number weight.
 #include "resos/mixture.hpp"
 
 #include <algorithm>
@@ -217,6 +217,7 @@ std::vector<SizeClass> component_size_classes(const Component& component, int mi
     k.volume_fraction = c.share / total;
     k.component = 0;
     k.eigen_density = c.eigen_density ? c.eigen_density : component.eigen_density;
+    k.from_law = psd.law != PsdLaw::discrete && psd.law != PsdLaw::sieve;
     out.push_back(k);
   }
   return out;
@@ -265,15 +266,49 @@ std::vector<SizeClass> size_classes(const Mixture& mixture) {
   return out;
 }
 
+namespace {
+
+// Every component, and every listed class, keeps a number share ≥ min_number_share.
+void check_number_shares(const std::vector<SizeClass>& classes, const std::vector<double>& w) {
+  double total = 0.0;
+  int components = 0;
+  for (std::size_t k = 0; k < classes.size(); ++k) total += w[k], components = std::max(components, classes[k].component + 1);
+  std::vector<double> share(static_cast<std::size_t>(components), 0.0), largest(share.size(), 0.0);
+  for (std::size_t k = 0; k < classes.size(); ++k) {
+    const auto c = static_cast<std::size_t>(classes[k].component);
+    share[c] += w[k] / total;
+    largest[c] = std::max(largest[c], classes[k].diameter);
+    const double p = w[k] / total;
+    if (!classes[k].from_law && classes[k].volume_fraction > 0.0 && !(p >= min_number_share))
+      throw ClassRangeError("the diameter " + str(classes[k].diameter) + " would hold a number share of " + str(p) +
+                                " of the spheres, below the " + str(min_number_share) +
+                                " a number distribution keeps: its size ratio to the finest classes is too large",
+                            classes[k].component, classes[k].diameter);
+  }
+  for (std::size_t c = 0; c < share.size(); ++c)
+    if (largest[c] > 0.0 && !(share[c] >= min_number_share))
+      throw ClassRangeError("the component would hold a number share of " + str(share[c]) + " of the spheres, below the " +
+                                str(min_number_share) + " a number distribution keeps: its size ratio to the finest classes is too large",
+                            static_cast<int>(c), largest[c]);
+}
+
+}  // namespace
+
 NumberDistribution number_distribution(const std::vector<SizeClass>& classes) {
-  // number weight ∝ v_c·q_ν / s_ν³ (DESIGN §2); make_number_distribution merges equal diameters
+  // number weight ∝ v_c·q_ν / s_ν³ (docs/mixture-format.md); make_number_distribution merges
+  // equal diameters
   std::vector<double> d, w;
   d.reserve(classes.size());
   w.reserve(classes.size());
   for (const SizeClass& k : classes) {
+    if (!(k.diameter >= min_class_diameter && k.diameter <= max_class_diameter))
+      throw ClassRangeError("the diameter " + str(k.diameter) + " lies outside " + str(min_class_diameter) + " to " + str(max_class_diameter) +
+                                " (in the mixture's unit), where its number weight (share/d³) would overflow or vanish",
+                            k.component, k.diameter);
     d.push_back(k.diameter);
     w.push_back(k.volume_fraction / (k.diameter * k.diameter * k.diameter));
   }
+  check_number_shares(classes, w);
   return make_number_distribution(std::move(d), std::move(w));
 }
 

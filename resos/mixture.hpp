@@ -1,7 +1,8 @@
 #pragma once
-// A particle mixture as the user describes it (DESIGN §2): components, each with a density,
+// A particle mixture as the user describes it (docs/mixture-format.md): components, each with a density,
 // a share of the mixture and its own PSD. Plain values; parsing lives in io/mixture_file.hpp.
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -58,14 +59,36 @@ struct SizeClass {
   double volume_fraction = 0;                // share of the mixture's solid volume, Σ = 1
   int component = 0;                         // index into Mixture::components
   std::optional<double> eigen_density;       // from the file, per diameter or per component
+  bool from_law = false;                     // a class of an analytic law's grid (not a listed size)
 };
 
-// Size classes of every component, with volume fractions of the whole mixture (DESIGN §2
-// conversions: v_c = (w_c/ρ_c)/Σ(w/ρ), class volume share inside its component).
+// The diameters whose number weight v/d³ a double holds, with room for N·d³ (mixture's unit).
+inline constexpr double min_class_diameter = 1e-100;
+inline constexpr double max_class_diameter = 1e100;
+// The smallest number share a component, or a diameter or sieve size the file lists, may hold:
+// below it the share loses its precision or vanishes (doubles end near 2.2e-308), i.e. the
+// size ratio to the finest classes is beyond what one number distribution can hold.
+inline constexpr double min_number_share = 1e-300;
+
+// A class that the number distribution cannot represent: its component (index into
+// Mixture::components) and diameter, for the reader to name the key.
+class ClassRangeError : public std::invalid_argument {
+ public:
+  ClassRangeError(const std::string& what, int component, double diameter)
+      : std::invalid_argument(what), component(component), diameter(diameter) {}
+  int component;
+  double diameter;
+};
+
+// Size classes of every component, with volume fractions of the whole mixture
+// (docs/mixture-format.md conversions: v_c = (w_c/ρ_c)/Σ(w/ρ), class volume share inside its
+// component).
 std::vector<SizeClass> size_classes(const Mixture& mixture);
 
 // The mixture's number distribution: class weight ∝ volume_fraction / s_ν³, equal diameters
-// merged, normalised.
+// merged, normalised. Throws ClassRangeError for a diameter outside
+// [min_class_diameter, max_class_diameter] and for a component, or a listed (not from_law)
+// class, whose number share would fall below min_number_share: nothing is dropped silently.
 NumberDistribution number_distribution(const std::vector<SizeClass>& classes);
 inline NumberDistribution number_distribution(const Mixture& mixture) { return number_distribution(size_classes(mixture)); }
 

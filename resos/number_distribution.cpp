@@ -1,12 +1,23 @@
 #include "resos/number_distribution.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
 #include <string>
 
 namespace resos {
+
+namespace {
+
+std::string str(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.10g", x);
+  return b;
+}
+
+}  // namespace
 
 double NumberDistribution::cdf(double t) const {
   // cumulative sum up to the last class with s_ν ≤ t
@@ -46,9 +57,9 @@ NumberDistribution make_number_distribution(std::vector<double> diameters, std::
   std::iota(order.begin(), order.end(), std::size_t{0});
   for (std::size_t k = 0; k < diameters.size(); ++k) {
     if (!std::isfinite(diameters[k]) || diameters[k] <= 0.0)
-      throw std::invalid_argument("number distribution: diameter " + std::to_string(diameters[k]) + " is not positive");
+      throw std::invalid_argument("number distribution: diameter " + str(diameters[k]) + " is not a positive finite number");
     if (!std::isfinite(weights[k]) || weights[k] < 0.0)
-      throw std::invalid_argument("number distribution: weight " + std::to_string(weights[k]) + " is negative or not finite");
+      throw std::invalid_argument("number distribution: weight " + str(weights[k]) + " is negative or not finite");
   }
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return diameters[a] < diameters[b]; });
   NumberDistribution out;
@@ -64,6 +75,7 @@ NumberDistribution make_number_distribution(std::vector<double> diameters, std::
     total += weights[k];
   }
   if (!(total > 0.0)) throw std::invalid_argument("number distribution: all weights are zero");
+  if (!std::isfinite(total)) throw std::invalid_argument("number distribution: the weights sum to more than a double holds");
   for (double& p : out.probability) p /= total;
   return out;
 }

@@ -1,5 +1,5 @@
 #pragma once
-// A number distribution over diameter (DESIGN §2): classes (s_{ν-1}, s_ν] with probability p_ν,
+// A number distribution over diameter (docs/mixture-format.md): classes (s_{ν-1}, s_ν] with probability p_ν,
 // each represented by its right endpoint s_ν.
 #include <cstddef>
 #include <vector>
@@ -23,7 +23,7 @@ struct NumberDistribution {
 
 // Builds a distribution from (diameter, weight) pairs in any order: merges equal diameters,
 // drops zero weights, normalises. Throws std::invalid_argument on negative, non-finite or
-// all-zero weights and on non-positive diameters.
+// all-zero weights, weights whose sum overflows, and non-positive or non-finite diameters.
 NumberDistribution make_number_distribution(std::vector<double> diameters, std::vector<double> weights);
 
 }  // namespace resos

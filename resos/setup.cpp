@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -19,12 +20,38 @@ std::string fmt(double x) {
 
 [[noreturn]] void fail(const std::string& message) { throw std::invalid_argument("setup: " + message); }
 
+// Sums of non-negative values over index ranges in O(log K), each within a relative
+// 2·log2(K)·ε of the exact sum (a segment tree: no cancellation, unlike prefix differences).
+class RangeSums {
+ public:
+  explicit RangeSums(const std::vector<double>& x) {
+    while (leaves_ < x.size()) leaves_ *= 2;
+    node_.assign(2 * leaves_, 0.0);
+    std::copy(x.begin(), x.end(), node_.begin() + static_cast<std::ptrdiff_t>(leaves_));
+    for (std::size_t i = leaves_; i-- > 1;) node_[i] = node_[2 * i] + node_[2 * i + 1];
+  }
+  // Σ x[k] for k in [a, e]
+  double sum(std::size_t a, std::size_t e) const {
+    double total = 0.0;
+    for (std::size_t l = a + leaves_, r = e + leaves_ + 1; l < r; l /= 2, r /= 2) {
+      if (l & 1) total += node_[l++];
+      if (r & 1) total += node_[--r];
+    }
+    return total;
+  }
+
+ private:
+  std::size_t leaves_ = 1;
+  std::vector<double> node_;
+};
+
 // The classes with p > 0, with survival sums S_k = Σ_{j>k} p_j summed from the largest class
 // down, so the shares of the rare coarse classes keep their relative precision.
 struct Classes {
   std::vector<double> s, p, v;       // diameter, number share, p·π/6·s³
   std::vector<double> survival;      // S_k
   std::vector<double> cdf;           // F(s_k), for display only
+  RangeSums p_sums{{}}, v_sums{{}};  // for the window search only (the reported sums are sequential)
 
   explicit Classes(const NumberDistribution& psd) {
     for (std::size_t k = 0; k < psd.size(); ++k) {
@@ -39,13 +66,15 @@ struct Classes {
     cdf.assign(s.size(), 0.0);
     double f = 0.0;
     for (std::size_t k = 0; k < s.size(); ++k) cdf[k] = std::min(1.0, f += p[k]);
+    p_sums = RangeSums(p);
+    v_sums = RangeSums(v);
   }
   std::size_t size() const { return s.size(); }
   // t = F⁻¹(1 − q): the smallest class with S(s_k) ≤ q (relative slack for exact hand cases).
+  // S never increases with k, so a bisection finds the class a scan from the smallest would.
   double quantile_of_survival(double q) const {
-    for (std::size_t k = 0; k < size(); ++k)
-      if (survival[k] <= q * (1.0 + 1e-12)) return s[k];
-    return s.back();
+    const auto at = std::partition_point(survival.begin(), survival.end(), [&](double x) { return !(x <= q * (1.0 + 1e-12)); });
+    return at == survival.end() ? s.back() : s[static_cast<std::size_t>(at - survival.begin())];
   }
   // Index of the first class with s > t (size() if none).
   std::size_t first_above(double t) const { return static_cast<std::size_t>(std::upper_bound(s.begin(), s.end(), t) - s.begin()); }
@@ -75,74 +104,227 @@ void fill_range(FractionSetup& f, const Classes& c, std::size_t a, std::size_t b
   f.size_ratio = f.d_max / f.d_min;
   f.cdf_lower = a == 0 ? 0.0 : c.cdf[a - 1];
   f.cdf_upper = c.cdf[e];
-  // L³ = N·E[π/6 d³]/φ_guess (§5: estimate of the box edge before packing)
+  // L³ = N·E[π/6 d³]/φ_guess (docs/method.md §2: estimate of the box edge before packing)
   f.expected_box_length = std::cbrt(N * (vol / range) / phi);
   f.expected_dmax_over_l = f.d_max / f.expected_box_length;
 }
 
-// Computes every fraction for boundaries t[0..m] (t[0] = 0, t[m] = T), choosing windows.
-std::vector<FractionSetup> compute_fractions(const Classes& c, const std::vector<double>& t, const SetupOptions& o) {
-  const int m = static_cast<int>(t.size()) - 1;
-  std::vector<FractionSetup> out(static_cast<std::size_t>(m));
-  int last = 0;
-  for (int i = 1; i <= m; ++i) {
-    const std::size_t a = c.first_above(t[i - 1]);
-    const std::size_t end = c.count_up_to(t[i]);
-    if (a < end) last = i;
+// Does the window of classes [a, e] keep its expected d_max/L within the limit? Sums in class
+// order from a, as fill_range reports them, so the choice never depends on the search.
+bool window_fits(const Classes& c, std::size_t a, std::size_t e, const SetupOptions& o) {
+  double range = 0.0, vol = 0.0;
+  for (std::size_t k = a; k <= e; ++k) range += c.p[k], vol += c.v[k];
+  const double box = std::cbrt(static_cast<double>(o.n) * (vol / range) / o.density_guess);
+  return c.s[e] / box <= o.dmax_over_l_limit;
+}
+
+// docs/method.md §2: the largest window end e ≥ b (a class diameter) whose expected d_max/L
+// stays within the limit; none if no window fits. The window [a, e] fits iff
+// q(e) = s_e³·φ/(limit³·N) ≤ M(e) = Σv/Σp over [a, e]. q grows with e and M never falls, so no
+// e with q(e) > M(hi) fits below hi either: each step cuts hi to the last e with q(e) ≤ M(hi),
+// until q(hi) ≤ M(hi). Comparisons within `tol` of equality are left to window_fits.
+std::optional<std::size_t> largest_window(const Classes& c, std::size_t a, std::size_t b, const SetupOptions& o, SetupCost& cost) {
+  const double limit = o.dmax_over_l_limit;
+  const double k = o.density_guess / (limit * limit * limit * static_cast<double>(o.n));
+  const double tol = 8.0 * (static_cast<double>(c.size()) + 64.0) * std::numeric_limits<double>::epsilon();
+  std::size_t hi = c.size() - 1;
+  for (;;) {
+    ++cost.window_steps;
+    const double m = c.v_sums.sum(a, hi) / c.p_sums.sum(a, hi);
+    const double s_cap = std::cbrt(m * (1.0 + tol) / k) * (1.0 + tol);
+    const auto end = std::upper_bound(c.s.begin() + static_cast<std::ptrdiff_t>(b), c.s.begin() + static_cast<std::ptrdiff_t>(hi) + 1, s_cap);
+    const auto e = static_cast<std::size_t>(end - c.s.begin());
+    if (e == b) return std::nullopt;  // no end in [b, hi] can fit
+    if (e - 1 < hi) {
+      hi = e - 1;
+      continue;
+    }
+    const double q = k * c.s[hi] * c.s[hi] * c.s[hi];
+    bool fits = q <= m * (1.0 - tol);
+    if (!fits) {
+      ++cost.exact_window_tests;
+      fits = window_fits(c, a, hi, o);
+    }
+    if (fits) return hi;
+    if (hi == b) return std::nullopt;
+    --hi;
   }
+}
+
+// Fraction i of boundaries t[0..m] (t[0] = 0, t[m] = T); `last` is the last non-empty one.
+FractionSetup compute_fraction(const Classes& c, const std::vector<double>& t, int i, int last, const SetupOptions& o, SetupCost& cost) {
+  ++cost.fraction_evaluations;
+  FractionSetup f;
+  f.index = i;
+  f.lower = t[static_cast<std::size_t>(i - 1)];
+  f.upper = t[static_cast<std::size_t>(i)];
+  const std::size_t a = c.first_above(f.lower);
+  const std::size_t end = c.count_up_to(f.upper);
+  if (a >= end) {  // no class in (t_{i−1}, t_i]: p_i = 0
+    f.empty = true;
+    f.cdf_lower = f.cdf_upper = a == 0 ? 0.0 : c.cdf[a - 1];
+    f.window_upper = f.upper;
+    return f;
+  }
+  const std::size_t b = end - 1;
+  f.last = i == last;
+  std::size_t e = b;  // window end: no boundary spheres
+  if (f.last) {       // (t_{i−1}, T]
+    e = c.size() - 1;
+  } else if (o.boundary_ratio && !o.no_boundary) {  // user's ρ: window (t_i, ρ·t_i]
+    const double rho = *o.boundary_ratio;
+    e = std::isinf(rho) ? c.size() - 1 : std::max(b, c.count_up_to(rho * f.upper * (1.0 + 1e-12)) - 1);
+  } else if (!o.no_boundary) {
+    const std::optional<std::size_t> best = largest_window(c, a, b, o, cost);
+    fill_range(f, c, a, b, best.value_or(b), o.n, o.density_guess);
+    f.boundary_ratio = std::max(1.0, c.s[best.value_or(b)] / f.upper);
+    f.over_limit = !best;
+    return f;
+  }
+  fill_range(f, c, a, b, e, o.n, o.density_guess);
+  f.boundary_ratio = !f.last && !o.no_boundary && o.boundary_ratio ? *o.boundary_ratio : 1.0;
+  f.over_limit = f.expected_dmax_over_l > o.dmax_over_l_limit;
+  return f;
+}
+
+// Every fraction for boundaries t, in one pass: a fraction whose sample would hold less than one
+// active sphere on average is merged into the next one (t_i ← t_{i−1}), since its weight p_i/L_i
+// would divide by L_i = 0. A merge changes fraction i + 1 only, which is computed next.
+std::vector<FractionSetup> compute_fractions(const Classes& c, std::vector<double>& t, const SetupOptions& o, std::vector<int>& merged,
+                                             SetupCost& cost) {
+  const int m = static_cast<int>(t.size()) - 1;
+  int last = 0;
+  for (int i = 1; i <= m; ++i)
+    if (c.first_above(t[static_cast<std::size_t>(i - 1)]) < c.count_up_to(t[static_cast<std::size_t>(i)])) last = i;
+  std::vector<FractionSetup> out;
+  out.reserve(static_cast<std::size_t>(m));
   for (int i = 1; i <= m; ++i) {
-    FractionSetup& f = out[static_cast<std::size_t>(i - 1)];
-    f.index = i;
-    f.lower = t[static_cast<std::size_t>(i - 1)];
-    f.upper = t[static_cast<std::size_t>(i)];
-    const std::size_t a = c.first_above(f.lower);
-    const std::size_t end = c.count_up_to(f.upper);
-    if (a >= end) {  // no class in (t_{i−1}, t_i]: p_i = 0
-      f.empty = true;
-      f.cdf_lower = f.cdf_upper = a == 0 ? 0.0 : c.cdf[a - 1];
-      f.window_upper = f.upper;
-      continue;
+    FractionSetup f = compute_fraction(c, t, i, last, o, cost);
+    if (!f.empty && !f.last && f.expected_active < 1.0) {
+      merged.push_back(i);
+      t[static_cast<std::size_t>(i)] = t[static_cast<std::size_t>(i - 1)];
+      f = compute_fraction(c, t, i, last, o, cost);
+      f.merged = true;
     }
-    const std::size_t b = end - 1;
-    f.last = i == last;
-    if (f.last) {  // (t_{i−1}, T]: no boundary spheres
-      fill_range(f, c, a, b, c.size() - 1, o.n, o.density_guess);
-      f.boundary_ratio = 1.0;
-      f.over_limit = f.expected_dmax_over_l > o.dmax_over_l_limit;
-      continue;
-    }
-    if (o.no_boundary) {
-      fill_range(f, c, a, b, b, o.n, o.density_guess);
-      f.boundary_ratio = 1.0;
-      f.over_limit = f.expected_dmax_over_l > o.dmax_over_l_limit;
-      continue;
-    }
-    if (o.boundary_ratio) {  // user's ρ: window (t_i, ρ·t_i]
-      const double rho = *o.boundary_ratio;
-      const std::size_t e = std::isinf(rho) ? c.size() - 1 : std::max(b, c.count_up_to(rho * f.upper * (1.0 + 1e-12)) - 1);
-      fill_range(f, c, a, b, e, o.n, o.density_guess);
-      f.boundary_ratio = rho;
-      f.over_limit = f.expected_dmax_over_l > o.dmax_over_l_limit;
-      continue;
-    }
-    // §5: the largest window whose expected d_max/L stays below the limit. Running sums over
-    // candidate upper ends e = b, b+1, … (each a class diameter).
-    double p = 0.0, range = 0.0, vol = 0.0;
-    for (std::size_t k = a; k <= b; ++k) p += c.p[k], range += c.p[k], vol += c.v[k];
-    std::size_t best = b;
-    bool found = false;
-    const auto N = static_cast<double>(o.n);
-    for (std::size_t e = b;; ++e) {
-      if (e > b) range += c.p[e], vol += c.v[e];
-      const double box = std::cbrt(N * (vol / range) / o.density_guess);
-      if (c.s[e] / box <= o.dmax_over_l_limit) best = e, found = true;
-      if (e + 1 >= c.size()) break;
-    }
-    fill_range(f, c, a, b, best, o.n, o.density_guess);
-    f.boundary_ratio = std::max(1.0, c.s[best] / f.upper);
-    f.over_limit = !found;
+    out.push_back(f);
   }
   return out;
+}
+
+void check_options(const SetupOptions& o) {
+  if (o.n < 2) fail("--n: N must be at least 2 (got " + std::to_string(o.n) + ")");
+  if (!(o.dmax_over_l_limit > 0.0 && std::isfinite(o.dmax_over_l_limit))) fail("--dmax-over-l: the d_max/L limit must be positive");
+  if (!(o.density_guess > 0.0 && o.density_guess <= 1.0)) fail("--density-guess: φ_guess must lie in (0, 1]");
+  if (o.boundary_ratio && !(*o.boundary_ratio >= 1.0)) fail("--boundary-ratio: ρ must be at least 1 (got " + fmt(*o.boundary_ratio) + ")");
+  if (o.active_share && !(*o.active_share > 0.0 && *o.active_share < 1.0))
+    fail("--active-share: K/N must lie strictly between 0 and 1 (got " + fmt(*o.active_share) + ")");
+  if (o.beta && !(*o.beta > 0.0 && std::isfinite(*o.beta))) fail("--beta: β must be positive (got " + fmt(*o.beta) + ")");
+  if (o.fractions && (*o.fractions < 1 || *o.fractions > max_fractions))
+    fail("--fractions: m must lie in 1.." + std::to_string(max_fractions) + " (got " + std::to_string(*o.fractions) + ")");
+  const bool user = !o.boundaries.empty();
+  if (user && o.fraction_per_class) fail("--boundaries and --fraction-per-class exclude each other");
+  if ((user || o.fraction_per_class) && (o.fractions || o.active_share || o.beta || o.equal_weight))
+    fail(std::string(user ? "--boundaries" : "--fraction-per-class") + " fixes the fractions: drop --fractions, --active-share, --beta and --equal-weight");
+  if (o.equal_weight && (o.active_share || o.beta)) fail("--equal-weight takes --fractions only (not --active-share or --beta)");
+  if (o.equal_weight && !o.fractions) fail("--equal-weight needs --fractions M");
+}
+
+// The user's boundaries below T (one at T adds nothing).
+void user_boundaries(const SetupOptions& o, double T, std::vector<double>& t) {
+  if (o.boundaries.size() >= static_cast<std::size_t>(max_fractions))
+    fail("--boundaries: " + std::to_string(o.boundaries.size()) + " boundaries give more than the " + std::to_string(max_fractions) +
+         " fractions a setup may have");
+  for (const double b : o.boundaries) {
+    if (!(b > 0.0 && std::isfinite(b))) fail("--boundaries: boundary " + fmt(b) + " is not a positive diameter");
+    if (b > T) fail("--boundaries: boundary " + fmt(b) + " lies above the largest diameter T = " + fmt(T));
+    if (b <= t.back()) fail("--boundaries: boundaries must increase (" + fmt(b) + " after " + fmt(t.back()) + ")");
+    if (b < T) t.push_back(b);
+  }
+}
+
+// docs/method.md §1: any two of m, K/N, β fix the third. Sets s.mode, s.active_share, s.beta
+// and the notes; returns m.
+int resolve_active_share(const SetupOptions& o, double np, Setup& s) {
+  s.mode = "active_share";
+  std::optional<int> m = o.fractions;
+  std::optional<double> a = o.active_share, beta = o.beta;
+  if (m && a && beta) {
+    if (*m == 1) fail("--fractions 1 uses no active share: drop --active-share or --beta");
+    if (np >= *beta)
+      fail("--fractions, --active-share and --beta are inconsistent: N·p(τ) = " + fmt(np) + " ≥ β = " + fmt(*beta) +
+           ", so one packing is representative (m = 1); give two of them");
+    const double expected = active_share_for(np, *beta, *m);
+    if (!(std::abs(expected - *a) <= 1e-9 * std::max(1.0, *a)))
+      fail("--fractions, --active-share and --beta are inconsistent (K/N = 1 − (N·p(τ)/β)^{1/(m−1)}): with m = " + std::to_string(*m) +
+           " and β = " + fmt(*beta) + ", K/N would be " + fmt(expected) + ", not " + fmt(*a) + "; give two of them");
+    beta.reset();
+  }
+  if (!m && !a) a = default_active_share;
+  if (!(m && a) && !beta) beta = default_beta;
+  auto representative = [&] { return "N·p(τ) = " + fmt(np) + " ≥ β = " + fmt(*beta) + ": one packing is representative, m = 1"; };
+  if (m && a) {  // β follows: β = N·p(τ)/(1 − K/N)^{m−1}
+    s.active_share = *m > 1 ? *a : 1.0;
+    s.beta = np / std::pow(1.0 - *a, *m - 1);
+  } else if (m) {  // K/N follows
+    if (np >= *beta) {
+      if (*m > 1) s.notes.push_back(representative());
+      m = 1;
+    } else if (*m == 1) {
+      s.notes.push_back("m = 1: the last sample holds N·p(τ) = " + fmt(np) + " spheres of the largest class on average, below β = " + fmt(*beta));
+    }
+    s.beta = *beta;
+    s.active_share = *m > 1 ? active_share_for(np, *beta, *m) : 1.0;
+  } else {  // m follows from K/N and β
+    m = fractions_for(np, *beta, *a);
+    s.beta = *beta;
+    s.active_share = *m > 1 ? *a : 1.0;
+    if (*m == 1) s.notes.push_back(representative());
+  }
+  if (*m == 1) s.mode = "single";
+  return *m;
+}
+
+// The boundaries t_0 = 0 < t_1 ≤ … ≤ t_m = T of the mode the options choose; sets s.mode.
+std::vector<double> boundaries_for(const Classes& c, const SetupOptions& o, double np, Setup& s) {
+  std::vector<double> t{0.0};
+  if (!o.boundaries.empty()) {
+    s.mode = "boundaries";
+    user_boundaries(o, s.largest, t);
+  } else if (o.fraction_per_class) {
+    s.mode = "per_class";
+    if (c.size() > max_fractions_per_class)
+      fail("--fraction-per-class: the number distribution has " + std::to_string(c.size()) + " classes, more than the " +
+           std::to_string(max_fractions_per_class) + " fractions it may give; lower classes_per_decade in the mixture file or give --fractions");
+    for (std::size_t k = 0; k + 1 < c.size(); ++k) t.push_back(c.s[k]);
+  } else if (o.equal_weight) {
+    s.mode = "equal_weight";
+    const int m = *o.fractions;
+    for (int i = 1; i < m; ++i) t.push_back(c.quantile_of_survival(1.0 - static_cast<double>(i) / m));  // F⁻¹(i/m)
+  } else {
+    const int m = resolve_active_share(o, np, s);
+    for (int i = 1; i < m; ++i) t.push_back(c.quantile_of_survival(std::pow(1.0 - s.active_share, i)));  // F⁻¹(1 − (1 − K/N)^i)
+  }
+  t.push_back(s.largest);
+  return t;
+}
+
+// The counts and the notes on merged, over-limit and empty fractions.
+void summarise(Setup& s, const std::vector<int>& merged, double np) {
+  for (int i : merged)
+    s.notes.push_back("fraction " + std::to_string(i) + " merged into the next one: its sample would hold less than one active sphere");
+  s.fractions = static_cast<int>(s.fraction.size());
+  for (const auto& f : s.fraction) {
+    if (f.empty) continue;
+    ++s.effective;
+    if (f.last) s.beta_effective = np / f.range_share;
+    if (f.over_limit)
+      s.notes.push_back("fraction " + std::to_string(f.index) + ": expected d_max/L = " + fmt(f.expected_dmax_over_l) + " is above the limit " +
+                        fmt(s.dmax_over_l_limit) + (f.expected_boundary > 0 ? "" : " even without boundary spheres") +
+                        "; use more fractions or a larger N");
+  }
+  if (s.effective < s.fractions)
+    s.notes.push_back(std::to_string(s.fractions - s.effective) + " of " + std::to_string(s.fractions) + " fractions are empty: effective m = " +
+                      std::to_string(s.effective));
 }
 
 }  // namespace
@@ -164,27 +346,14 @@ int fractions_for(double n_p_tau, double beta, double active_share) {
   // (m − 1)·ln(1 − K/N) ≤ ln(N·p(τ)/β), both sides negative
   const double steps = std::log(n_p_tau / beta) / std::log(1.0 - active_share);
   const double m = 1.0 + std::ceil(steps - 1e-9);
-  if (!(m <= 10000.0))
-    fail("K/N = " + fmt(active_share) + " and β = " + fmt(beta) + " need " + fmt(m) + " fractions (more than 10000); raise --active-share or --n");
+  if (!(m <= static_cast<double>(max_fractions)))
+    fail("K/N = " + fmt(active_share) + " and β = " + fmt(beta) + " need " + fmt(m) + " fractions (more than " + std::to_string(max_fractions) +
+         "); raise --active-share or --n");
   return static_cast<int>(m);
 }
 
 Setup make_setup(const NumberDistribution& psd, const SetupOptions& o) {
-  if (o.n < 2) fail("--n: N must be at least 2 (got " + std::to_string(o.n) + ")");
-  if (!(o.dmax_over_l_limit > 0.0)) fail("--dmax-over-l: the d_max/L limit must be positive");
-  if (!(o.density_guess > 0.0 && o.density_guess <= 1.0)) fail("--density-guess: φ_guess must lie in (0, 1]");
-  if (o.boundary_ratio && !(*o.boundary_ratio >= 1.0)) fail("--boundary-ratio: ρ must be at least 1 (got " + fmt(*o.boundary_ratio) + ")");
-  if (o.active_share && !(*o.active_share > 0.0 && *o.active_share < 1.0))
-    fail("--active-share: K/N must lie strictly between 0 and 1 (got " + fmt(*o.active_share) + ")");
-  if (o.beta && !(*o.beta > 0.0 && std::isfinite(*o.beta))) fail("--beta: β must be positive (got " + fmt(*o.beta) + ")");
-  if (o.fractions && (*o.fractions < 1 || *o.fractions > 10000)) fail("--fractions: m must lie in 1..10000 (got " + std::to_string(*o.fractions) + ")");
-  const bool user = !o.boundaries.empty();
-  if (user && o.fraction_per_class) fail("--boundaries and --fraction-per-class exclude each other");
-  if ((user || o.fraction_per_class) && (o.fractions || o.active_share || o.beta || o.equal_weight))
-    fail(std::string(user ? "--boundaries" : "--fraction-per-class") + " fixes the fractions: drop --fractions, --active-share, --beta and --equal-weight");
-  if (o.equal_weight && (o.active_share || o.beta)) fail("--equal-weight takes --fractions only (not --active-share or --beta)");
-  if (o.equal_weight && !o.fractions) fail("--equal-weight needs --fractions M");
-
+  check_options(o);
   const Classes c(psd);
   Setup s;
   s.n = o.n;
@@ -194,102 +363,11 @@ Setup make_setup(const NumberDistribution& psd, const SetupOptions& o) {
   s.density_guess = o.density_guess;
   s.boundary_ratio = o.boundary_ratio;
   s.no_boundary = o.no_boundary;
-  const double T = s.largest;
   const double np = static_cast<double>(o.n) * s.largest_probability;  // N·p(τ)
-
-  std::vector<double> t{0.0};
-  if (user) {
-    s.mode = "boundaries";
-    for (std::size_t k = 0; k < o.boundaries.size(); ++k) {
-      const double b = o.boundaries[k];
-      if (!(b > 0.0 && std::isfinite(b))) fail("--boundaries: boundary " + fmt(b) + " is not a positive diameter");
-      if (b > T) fail("--boundaries: boundary " + fmt(b) + " lies above the largest diameter T = " + fmt(T));
-      if (b <= t.back()) fail("--boundaries: boundaries must increase (" + fmt(b) + " after " + fmt(t.back()) + ")");
-      if (b < T) t.push_back(b);
-    }
-  } else if (o.fraction_per_class) {
-    s.mode = "per_class";
-    for (std::size_t k = 0; k + 1 < c.size(); ++k) t.push_back(c.s[k]);
-  } else if (o.equal_weight) {
-    s.mode = "equal_weight";
-    const int m = *o.fractions;
-    for (int i = 1; i < m; ++i) t.push_back(c.quantile_of_survival(1.0 - static_cast<double>(i) / m));  // F⁻¹(i/m)
-  } else {
-    // Any two of m, K/N, β fix the third (§3).
-    s.mode = "active_share";
-    std::optional<int> m = o.fractions;
-    std::optional<double> a = o.active_share, beta = o.beta;
-    if (m && a && beta) {
-      if (*m == 1) fail("--fractions 1 uses no active share: drop --active-share or --beta");
-      if (np >= *beta)
-        fail("--fractions, --active-share and --beta are inconsistent: N·p(τ) = " + fmt(np) + " ≥ β = " + fmt(*beta) +
-             ", so one packing is representative (m = 1); give two of them");
-      const double expected = active_share_for(np, *beta, *m);
-      if (!(std::abs(expected - *a) <= 1e-9 * std::max(1.0, *a)))
-        fail("--fractions, --active-share and --beta are inconsistent (K/N = 1 − (N·p(τ)/β)^{1/(m−1)}): with m = " +
-             std::to_string(*m) + " and β = " + fmt(*beta) + ", K/N would be " + fmt(expected) + ", not " + fmt(*a) + "; give two of them");
-      beta.reset();
-    }
-    if (!m && !a) a = default_active_share;
-    if (!(m && a) && !beta) beta = default_beta;
-    if (m && a) {  // β follows: β = N·p(τ)/(1 − K/N)^{m−1}
-      s.active_share = *m > 1 ? *a : 1.0;
-      s.beta = np / std::pow(1.0 - *a, *m - 1);
-    } else if (m) {  // K/N follows
-      if (np >= *beta) {
-        if (*m > 1) s.notes.push_back("N·p(τ) = " + fmt(np) + " ≥ β = " + fmt(*beta) + ": one packing is representative, m = 1");
-        m = 1;
-      } else if (*m == 1) {
-        s.notes.push_back("m = 1: the last sample holds N·p(τ) = " + fmt(np) + " spheres of the largest class on average, below β = " + fmt(*beta));
-      }
-      s.beta = *beta;
-      s.active_share = *m > 1 ? active_share_for(np, *beta, *m) : 1.0;
-    } else {  // m follows from K/N and β
-      m = fractions_for(np, *beta, *a);
-      s.beta = *beta;
-      s.active_share = *m > 1 ? *a : 1.0;
-      if (*m == 1) s.notes.push_back("N·p(τ) = " + fmt(np) + " ≥ β = " + fmt(*beta) + ": one packing is representative, m = 1");
-    }
-    if (*m == 1) s.mode = "single";
-    for (int i = 1; i < *m; ++i) t.push_back(c.quantile_of_survival(std::pow(1.0 - s.active_share, i)));  // F⁻¹(1 − (1 − K/N)^i)
-  }
-  t.push_back(T);
-
-  // Fractions whose sample would hold less than one active sphere on average are merged into
-  // the next one (t_i ← t_{i−1}): their weight p_i/L_i would otherwise divide by L_i = 0.
-  std::vector<FractionSetup> fractions;
+  std::vector<double> t = boundaries_for(c, o, np, s);
   std::vector<int> merged;
-  for (;;) {
-    fractions = compute_fractions(c, t, o);
-    int merge = 0;
-    for (const auto& f : fractions)
-      if (!f.empty && !f.last && f.expected_active < 1.0) {
-        merge = f.index;
-        break;
-      }
-    if (merge == 0) break;
-    merged.push_back(merge);
-    t[static_cast<std::size_t>(merge)] = t[static_cast<std::size_t>(merge - 1)];
-  }
-  for (int i : merged) {
-    auto& f = fractions[static_cast<std::size_t>(i - 1)];
-    f.merged = true;
-    s.notes.push_back("fraction " + std::to_string(i) + " merged into the next one: its sample would hold less than one active sphere");
-  }
-  s.fraction = std::move(fractions);
-  s.fractions = static_cast<int>(s.fraction.size());
-  for (const auto& f : s.fraction) {
-    if (f.empty) continue;
-    ++s.effective;
-    if (f.last) s.beta_effective = np / f.range_share;
-    if (f.over_limit)
-      s.notes.push_back("fraction " + std::to_string(f.index) + ": expected d_max/L = " + fmt(f.expected_dmax_over_l) + " is above the limit " +
-                        fmt(o.dmax_over_l_limit) + (f.expected_boundary > 0 ? "" : " even without boundary spheres") +
-                        "; use more fractions or a larger N");
-  }
-  if (s.effective < s.fractions)
-    s.notes.push_back(std::to_string(s.fractions - s.effective) + " of " + std::to_string(s.fractions) + " fractions are empty: effective m = " +
-                      std::to_string(s.effective));
+  s.fraction = compute_fractions(c, t, o, merged, s.cost);
+  summarise(s, merged, np);
   return s;
 }
 

@@ -1,5 +1,6 @@
 #pragma once
-// Setup of the fractions (DESIGN §3) and of each fraction's boundary window (DESIGN §5).
+// Setup of the fractions (docs/method.md §1) and of each fraction's boundary window
+// (docs/method.md §2).
 //
 // The setup fixes, before anything is packed, how the diameter range is cut into fractions
 // D_i = (t_{i−1}, t_i] and from which diameter range each fraction's sample is drawn:
@@ -19,17 +20,17 @@
 namespace resos {
 
 // β when fewer than two of m, K/N, β are given: the smallest mean count of the largest class in
-// the last sample that systematic sampling turns into at least one sphere of it (§4: the count
-// differs from its mean by less than 1).
+// the last sample that systematic sampling turns into at least one sphere of it (docs/method.md §3:
+// the count differs from its mean by less than 1).
 inline constexpr double default_beta = 1.0;
-// K/N when neither m nor K/N is given (DESIGN §3: "e.g. 0.5").
+// K/N when neither m nor K/N is given (docs/method.md §1: "e.g. 0.5").
 inline constexpr double default_active_share = 0.5;
 // Packing density assumed to estimate a sample's box edge before packing, L³ = V/φ_guess.
 // High on purpose: the densest state reached gives the smallest L and the largest d_max/L, and
 // random packings of the size ranges a window holds stay below ~0.74; overestimating φ only
 // overestimates d_max/L (by (φ_guess/φ)^{1/3}: +5 % at φ = 0.64).
 inline constexpr double default_density_guess = 0.74;
-// Largest expected d_max/L of a sample (DESIGN §5's 0.4; the minimum image needs d_max < L/2).
+// Largest expected d_max/L of a sample (docs/method.md §2's 0.4; the minimum image needs d_max < L/2).
 // The wider the window, the more of the coarse spheres' walls the active spheres feel and the
 // lower (closer to the measured densities) the estimate: Fuller1 / 2 / 3 at N = 50 000 lie
 // +0.6 / +3.3 / +3.6 points above the measurements at 0.25, +0.6 / +1.7 / +2.3 at 0.4 and
@@ -37,6 +38,11 @@ inline constexpr double default_density_guess = 0.74;
 // while the plain contact law jammed samples with a few large boundary spheres as a loose
 // frame; the weighted law packs them, docs/engine.md.)
 inline constexpr double default_dmax_over_l_limit = 0.4;
+// Most fractions a setup may have (--fractions, or m following from K/N and β).
+inline constexpr int max_fractions = 10000;
+// Most classes --fraction-per-class takes (one fraction, and one packing, each): each fraction
+// sums its window class by class, so this keeps a setup's work below ~2·10⁸ additions.
+inline constexpr std::size_t max_fractions_per_class = 20000;
 
 struct SetupOptions {
   std::size_t n = 50000;                      // N, spheres per packing
@@ -76,6 +82,13 @@ struct FractionSetup {
   bool over_limit = false;        // d_max/L above the limit even without boundary spheres
 };
 
+// The work a setup did, to check that it grows as m·log K, not m·K (K classes, m fractions).
+struct SetupCost {
+  std::size_t fraction_evaluations = 0;  // fractions computed (once each, twice if merged)
+  std::size_t window_steps = 0;          // steps of the boundary-window searches
+  std::size_t exact_window_tests = 0;    // windows summed class by class (comparisons near the limit)
+};
+
 struct Setup {
   std::string mode;               // "active_share" | "boundaries" | "per_class" | "equal_weight" | "single"
   std::size_t n = 0;
@@ -92,17 +105,19 @@ struct Setup {
   bool no_boundary = false;
   std::vector<FractionSetup> fraction;  // all m fractions in increasing size
   std::vector<std::string> notes;       // what the user should know (merges, limits, m = 1)
+  SetupCost cost;                       // not part of the result: for tests and benchmarks
 
   // The non-empty fractions in increasing size.
   std::vector<const FractionSetup*> nonempty() const;
 };
 
 // Throws std::invalid_argument with a message naming the option for inconsistent options:
-// all of m, K/N, β given and inconsistent, K/N outside (0, 1), β ≤ 0, N < 2, m < 1,
-// boundaries not increasing, ρ < 1, limits ≤ 0, incompatible modes.
+// all of m, K/N, β given and inconsistent, K/N outside (0, 1), β ≤ 0, N < 2, m outside
+// 1..max_fractions, boundaries not increasing, ρ < 1, limits ≤ 0, incompatible modes, and
+// --fraction-per-class on more than max_fractions_per_class classes.
 Setup make_setup(const NumberDistribution& psd, const SetupOptions& options);
 
-// K/N = 1 − (N·p(τ)/β)^{1/(m−1)} (DESIGN §3), for m ≥ 2 and N·p(τ) < β.
+// K/N = 1 − (N·p(τ)/β)^{1/(m−1)} (docs/method.md §1), for m ≥ 2 and N·p(τ) < β.
 double active_share_for(double n_p_tau, double beta, int m);
 // The smallest m with N·p(τ)/(1 − K/N)^{m−1} ≥ β; 1 when N·p(τ) ≥ β.
 int fractions_for(double n_p_tau, double beta, double active_share);
