@@ -6,6 +6,11 @@ packages=(
   libeigen3-dev libtbb-dev libhdf5-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   doctest-dev hdf5-tools python3-h5py python3-numpy
 )
+# The fuzz targets (cmake -DRESOS_FUZZ=ON, scripts/test.sh): clang-14 with libFuzzer and the
+# sanitizer runtimes.
+if [ "${RESOS_SKIP_FUZZ:-0}" != 1 ]; then
+  packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev)
+fi
 # Opt-in: the GPU build (cmake -DRESOS_OFFLOAD=ON, docs/gpu.md). The default build never needs it.
 if [ "${RESOS_OFFLOAD:-0}" = 1 ]; then
   packages+=(gcc-12-offload-nvptx libgomp-plugin-nvptx1)

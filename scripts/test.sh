@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds and runs the test suite: a Release build, then an ASan+UBSan build (skip the second
-# with RESOS_SKIP_SANITIZE=1). Both run through ctest.
+# with RESOS_SKIP_SANITIZE=1), both through ctest; then each libFuzzer target of fuzz/ for
+# RESOS_FUZZ_SECONDS (default 60) with ASan+UBSan (skip with RESOS_SKIP_FUZZ=1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -13,4 +14,7 @@ if [ "${RESOS_SKIP_SANITIZE:-0}" != 1 ]; then
   cmake --build build-sanitize -j "$jobs"
   (cd build-sanitize && ASAN_OPTIONS=abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
      ctest --output-on-failure -j "$jobs" --timeout 900)
+fi
+if [ "${RESOS_SKIP_FUZZ:-0}" != 1 ]; then
+  bash fuzz/run_fuzzers.sh "${RESOS_FUZZ_SECONDS:-60}"
 fi
