@@ -70,7 +70,7 @@ inline CLI::Option* add_anneal_option(CLI::App* cmd, std::string& value) {
 inline CLI::Option* add_contact_law_option(CLI::App* cmd, std::string& value) {
   return add_choice_option(cmd, "--contact-law", value,
                            "overlap energy: weighted (pair stiffness grows with the pair's effective radius, so large and "
-                           "small spheres deform alike; the default) | plain (U = sum of (1 - r/(R_i+R_j))^2, DESIGN 9; "
+                           "small spheres deform alike; the default) | plain (U = sum of (1 - r/(R_i+R_j))^2, docs/engine.md; "
                            "looser for broad PSDs)",
                            contact_law_choices);
 }

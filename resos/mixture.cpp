@@ -282,13 +282,13 @@ void check_number_shares(const std::vector<SizeClass>& classes, const std::vecto
     if (!classes[k].from_law && classes[k].volume_fraction > 0.0 && !(p >= min_number_share))
       throw ClassRangeError("the diameter " + str(classes[k].diameter) + " would hold a number share of " + str(p) +
                                 " of the spheres, below the " + str(min_number_share) +
-                                " a number distribution keeps: its size ratio to the finest classes is too large",
+                                " a number distribution keeps: its size ratio to the finest classes (or its share) is too extreme",
                             classes[k].component, classes[k].diameter);
   }
   for (std::size_t c = 0; c < share.size(); ++c)
     if (largest[c] > 0.0 && !(share[c] >= min_number_share))
       throw ClassRangeError("the component would hold a number share of " + str(share[c]) + " of the spheres, below the " +
-                                str(min_number_share) + " a number distribution keeps: its size ratio to the finest classes is too large",
+                                str(min_number_share) + " a number distribution keeps: its size ratio to the finest classes (or its share or density) is too extreme",
                             static_cast<int>(c), largest[c]);
 }
 
