@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Builds and runs the test suite: a Release build, then an ASan+UBSan build (skip the second
-# with RESOS_SKIP_SANITIZE=1), both through ctest; then each libFuzzer target of fuzz/ for
+# Builds and runs the test suite: a native Release build, a portable Release build (no
+# -march=native, as users' AVX2-only machines get; skip with RESOS_SKIP_PORTABLE=1), then an
+# ASan+UBSan build (skip with RESOS_SKIP_SANITIZE=1), each through ctest; then each libFuzzer target of fuzz/ for
 # RESOS_FUZZ_SECONDS (default 60) with ASan+UBSan (skip with RESOS_SKIP_FUZZ=1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,6 +10,11 @@ jobs=$(nproc)
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DRESOS_BUILD_TESTS=ON
 cmake --build build -j "$jobs"
 (cd build && ctest --output-on-failure -j "$jobs" --timeout 900)
+if [ "${RESOS_SKIP_PORTABLE:-0}" != 1 ]; then
+  cmake -S . -B build-portable -G Ninja -DCMAKE_BUILD_TYPE=Release -DRESOS_NATIVE=OFF -DRESOS_BUILD_BENCH=OFF
+  cmake --build build-portable -j "$jobs"
+  (cd build-portable && ctest --output-on-failure -j "$jobs" --timeout 900)
+fi
 if [ "${RESOS_SKIP_SANITIZE:-0}" != 1 ]; then
   cmake -S . -B build-sanitize -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRESOS_SANITIZE=ON -DRESOS_BUILD_BENCH=OFF
   cmake --build build-sanitize -j "$jobs"

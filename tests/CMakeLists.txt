@@ -5,6 +5,9 @@ target_link_libraries(resos_tests PRIVATE resos_io resos_models resos_method res
 target_compile_definitions(resos_tests PRIVATE
   RESOS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   RESOS_BINARY="$<TARGET_FILE:resos>")
+if(RESOS_SANITIZE)
+  target_compile_definitions(resos_tests PRIVATE RESOS_SANITIZE_BUILD)  # test_golden.cpp skips its cases
+endif()
 add_dependencies(resos_tests resos)
 include(doctest)
 doctest_discover_tests(resos_tests PROPERTIES TIMEOUT 600)

@@ -1,8 +1,10 @@
 // Behaviour kept through refactoring: fixed seeds give the packings and the estimate recorded
-// at commit a1dd5a2 (before the engine object and the estimate loop), to the last bit. The
-// reference values depend on whether the compiler contracts a·b + c into FMA instructions
-// (-march=native on an FMA machine) or not (the portable and the sanitizer builds), so there
-// are two sets. A deliberate change of the engine's results re-records them and says so.
+// at commit a1dd5a2 (before the engine object and the estimate loop), to the last bit. The bits
+// depend on the build: whether the compiler contracts a·b + c into FMA instructions and how wide
+// it vectorises (omp simd reductions), so there are two sets: native Release builds on an FMA
+// machine, and portable Release builds (RESOS_NATIVE=OFF; scripts/test.sh runs one). The
+// sanitizer build's bits are different again and its runs slow, so it skips these cases. A
+// deliberate change of the engine's results re-records them and says so in the commit.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -34,6 +36,11 @@ namespace {
 constexpr bool fma_build = true;
 #else
 constexpr bool fma_build = false;
+#endif
+#if defined(RESOS_SANITIZE_BUILD)
+constexpr bool sanitize_build = true;
+#else
+constexpr bool sanitize_build = false;
 #endif
 
 // 64-bit FNV-1a over the bytes of the centres, x then y then z.
@@ -97,22 +104,22 @@ std::vector<double> log_uniform(std::size_t n, double ratio, std::uint64_t seed)
 
 }  // namespace
 
-TEST_CASE("golden: monodisperse 10^4, standard preset, seed 1") {
+TEST_CASE("golden: monodisperse 10^4, standard preset, seed 1" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(std::vector<double>(10000, 1.0), standard(1));
   check_golden(p, {0x1.48a820b73016dp-1, 3794, 0x84d1933228a98d1cULL}, {0x1.48aaca7b13731p-1, 3327, 0x90bd411bf8d1fed2ULL});
 }
 
-TEST_CASE("golden: log-normal 0.3 10^4, standard preset, seed 2") {
+TEST_CASE("golden: log-normal 0.3 10^4, standard preset, seed 2" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(lognormal(10000, 0.3, 7), standard(2));
   check_golden(p, {0x1.5475d5e513a92p-1, 3161, 0x7fa98122f33de855ULL}, {0x1.545f7771dda6fp-1, 3407, 0xa2473e5e7abb0ca0ULL});
 }
 
-TEST_CASE("golden: size ratio 1000 (log-uniform) 2·10^4, standard preset, seed 3") {
+TEST_CASE("golden: size ratio 1000 (log-uniform) 2·10^4, standard preset, seed 3" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(log_uniform(20000, 1000.0, 9), standard(3));
   check_golden(p, {0x1.59d69a55eb4b2p-1, 6123, 0x08e2a1ef539cc425ULL}, {0x1.59aa2938ab2c9p-1, 3530, 0xdbfa6880b1c05775ULL});
 }
 
-TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0.51), standard preset") {
+TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0.51), standard preset" * doctest::skip(sanitize_build)) {
   const Mixture mixture = io::read_mixture_file(fs::path(RESOS_SOURCE_DIR) / "examples/fuller3.toml");
   const NumberDistribution psd = number_distribution(mixture);
   SetupOptions o;
@@ -126,7 +133,7 @@ TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0
   check_golden(p, {0x1.7120cf87b85e2p-1, 8647, 0x5d75ec732be22cabULL}, {0x1.719b4322bca01p-1, 8746, 0x632eb2ae3083ad0aULL});
 }
 
-TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, one thread)") {
+TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, one thread)" * doctest::skip(sanitize_build)) {
   const resos_test::TempDir tmp("golden_wide");
   const fs::path& dir = tmp.path;
   const fs::path json = dir / "wide.json";
