@@ -1,4 +1,4 @@
-// Setup of the fractions (DESIGN §3) and the boundary window (DESIGN §5) on hand-computed cases.
+// Setup of the fractions (docs/method.md §1) and the boundary window (§2) on hand-computed cases.
 #include <doctest/doctest.h>
 
 #include <cmath>
