@@ -43,11 +43,14 @@ void CpuBackend::level_max(std::size_t n, const std::vector<GridLevel>& levels, 
   {
     const int t = omp_get_thread_num();
     const IndexRange r = static_range(n, t, T);
+    // A thread-local copy: the shared closure's pointers would be reloaded after every store
+    // (they might alias), which keeps the loop from vectorising.
+    const Body local_body = body;
     for (std::size_t q = 0; q < nl; ++q) {
       const std::size_t b = std::max(r.begin, levels[q].begin), e = std::min(r.end, levels[q].end);
       double m = 0;
 #pragma omp simd reduction(max : m)
-      for (std::size_t i = b; i < e; ++i) m = std::max(m, body(i));
+      for (std::size_t i = b; i < e; ++i) m = std::max(m, local_body(i));
       range_disp_[static_cast<std::size_t>(t) * nl + q] = m;
     }
   }
