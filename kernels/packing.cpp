@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -15,22 +14,15 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::string fmt(double v) {
-  std::ostringstream o;
-  o.precision(6);
-  o << v;
-  return o.str();
-}
-
 // Step 4's check: the independent pass must find every overlap within the tolerance.
 void verify(Packing& out, std::span<const double> diameters, const PackingOptions& options) {
   out.max_relative_overlap = std::max(0.0, max_relative_overlap(out.x, out.y, out.z, diameters, out.box_length));
   if (out.max_relative_overlap > options.max_relative_overlap * (1 + 1e-9))
-    throw std::runtime_error("packing engine: independent check found overlap " + fmt(out.max_relative_overlap) +
-                             " above the tolerance " + fmt(options.max_relative_overlap));
+    throw std::runtime_error("packing engine: independent check found overlap " + format_number(out.max_relative_overlap) +
+                             " above the tolerance " + format_number(options.max_relative_overlap));
   const double dmax_over_l = *std::max_element(diameters.begin(), diameters.end()) / out.box_length;
   if (dmax_over_l > 0.25)
-    out.warnings.push_back("d_max/L = " + fmt(dmax_over_l) + " > 0.25: finite-size effects on the density are likely");
+    out.warnings.push_back("d_max/L = " + format_number(dmax_over_l) + " > 0.25: finite-size effects on the density are likely");
 }
 
 }  // namespace

@@ -14,22 +14,23 @@
 
 namespace resos::kernels {
 
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-std::string fmt(double v) {
+std::string format_number(double v) {
   std::ostringstream o;
   o.precision(6);
   o << v;
   return o.str();
 }
 
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+
 void check_sample(std::span<const double> d, const PackingOptions& o) {
   if (d.size() < 2) throw SampleError("a packing needs at least 2 spheres, got " + std::to_string(d.size()));
   for (std::size_t i = 0; i < d.size(); ++i)
     if (!std::isfinite(d[i]) || d[i] <= 0.0)
-      throw SampleError("sphere " + std::to_string(i) + " has diameter " + fmt(d[i]) + ": diameters must be positive and finite");
+      throw SampleError("sphere " + std::to_string(i) + " has diameter " + format_number(d[i]) + ": diameters must be positive and finite");
   if (!(o.max_relative_overlap > 0.0) || !(o.density_tolerance > 0.0))
     throw std::invalid_argument("packing: overlap and density tolerances must be positive");
 }

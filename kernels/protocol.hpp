@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "kernels/engine.hpp"
@@ -14,6 +15,9 @@
 #include "kernels/random.hpp"
 
 namespace resos::kernels {
+
+// A number in an engine message: six significant digits.
+std::string format_number(double v);
 
 // A sample's density in the unit box, φ = scale³·V (V = Σ 4/3 π r³), and the box's limit:
 // the minimum image needs R_i + R_j < L/2 for the two largest spheres.
