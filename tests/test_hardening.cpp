@@ -28,25 +28,12 @@
 namespace fs = std::filesystem;
 using resos_test::read_text;
 using resos_test::TempDir;
+using resos_test::Run;
 
 namespace {
 
-struct Run {
-  int status = -1;
-  std::string out, err;
-};
-
 Run run_resos(const std::string& args, const fs::path& dir) {
-  const fs::path out = dir / ".stdout", err = dir / ".stderr";
-  const std::string command = "cd '" + dir.string() + "' && " + RESOS_BINARY + " " + args + " > '" + out.string() + "' 2> '" + err.string() + "'";
-  const int status = std::system(command.c_str());
-  Run r;
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = read_text(out);
-  r.err = read_text(err);
-  fs::remove(out);
-  fs::remove(err);
-  return r;
+  return resos_test::run("cd '" + dir.string() + "' && " + RESOS_BINARY + " " + args, dir);
 }
 
 std::string example(const std::string& name) { return std::string(RESOS_SOURCE_DIR) + "/examples/" + name; }

@@ -25,28 +25,11 @@
 namespace fs = std::filesystem;
 using resos_test::read_text;
 using resos_test::TempDir;
+using resos_test::Run;
+using resos_test::run;
 using json = nlohmann::json;
 
 namespace {
-
-
-struct Run {
-  int status = -1;
-  std::string out, err;
-};
-
-// Runs a shell command with stdout and stderr captured to separate files in `dir`.
-Run run(const std::string& command, const fs::path& dir) {
-  const fs::path out = dir / ".stdout", err = dir / ".stderr";
-  const int status = std::system((command + " > '" + out.string() + "' 2> '" + err.string() + "'").c_str());
-  Run r;
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = read_text(out);
-  r.err = read_text(err);
-  fs::remove(out);
-  fs::remove(err);
-  return r;
-}
 
 std::string pack_command(const std::string& mixture, const std::string& args) {
   return std::string(RESOS_BINARY) + " pack '" + mixture + "' " + args;

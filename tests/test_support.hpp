@@ -1,6 +1,9 @@
 #pragma once
 // Helpers shared by the test files: scratch folders and whole-file reads.
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <cstdlib>
 
 #include <filesystem>
 #include <fstream>
@@ -40,6 +43,25 @@ inline std::string read_text(const std::filesystem::path& p) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// What a command printed and its exit status (-1 if it did not exit normally).
+struct Run {
+  int status = -1;
+  std::string out, err;
+};
+
+// Runs a shell command with stdout and stderr captured to separate files in `dir`.
+inline Run run(const std::string& command, const std::filesystem::path& dir) {
+  const std::filesystem::path out = dir / ".stdout", err = dir / ".stderr";
+  const int status = std::system((command + " > '" + out.string() + "' 2> '" + err.string() + "'").c_str());
+  Run r;
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = read_text(out);
+  r.err = read_text(err);
+  std::filesystem::remove(out);
+  std::filesystem::remove(err);
+  return r;
 }
 
 }  // namespace resos_test
