@@ -1,6 +1,7 @@
 // Engine benchmark on synthetic samples: monodisperse, log-normal radii, power-law PSDs.
 //   bench_engine --n 10000 --dist mono --seed 1 [--threads T] [--overlap TOL] [--dphi TOL] [--step S]
-//                [--anneal auto|on|off] [--anneal-overlap D] [--anneal-decay F] [--anneal-floor D] ...
+//                [--anneal auto|on|off] [--anneal-overlap D] [--anneal-decay F] [--anneal-floor D]
+//                [--warm on|off] (refinement trials below a jammed one from its state) ...
 //   dist: mono | lognormal:DELTA (relative std of radii) | power:RATIO (number density ∝ d^-3.5
 //   between d_max/RATIO and d_max, the volume of a sieve curve with q = 0.5) | uniform:RATIO |
 //   numpow:RATIO:EXP (number density ∝ d^-EXP; EXP = 1 log-uniform) |
@@ -131,6 +132,7 @@ int main(int argc, char** argv) {
     else if (k == "--anneal-decay") opt.anneal_decay = std::stod(v);
     else if (k == "--anneal-floor") opt.anneal_floor = std::stod(v);
     else if (k == "--kicks") opt.max_kicks = std::stoi(v);
+    else if (k == "--warm") opt.refine_warm_start = v != "off";
     else if (k == "--device") opt.device = v == "gpu" ? resos::kernels::Device::gpu : v == "auto" ? resos::kernels::Device::automatic : resos::kernels::Device::cpu;
     else if (k == "--repeat") repeat = std::stoi(v);
     else { std::fprintf(stderr, "unknown option %s\n", k.c_str()); return 2; }

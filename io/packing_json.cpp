@@ -4,7 +4,7 @@ namespace resos::io {
 
 // A new field of PackingOptions must be either in the protocol below or named as left out in
 // the header, and in tests/test_packing_json.cpp's list.
-static_assert(sizeof(kernels::PackingOptions) == 192,
+static_assert(sizeof(kernels::PackingOptions) == 200,
               "PackingOptions changed: add the new field to io::to_json(PackingOptions) (io/packing_json.cpp) and to "
               "tests/test_packing_json.cpp, then update this size");
 
@@ -17,6 +17,7 @@ nlohmann::json to_json(const kernels::PackingOptions& k) {
           {"quench_steps", k.quench_steps},
           {"refine_step", k.refine_step},
           {"refine_budget", k.refine_budget},
+          {"refine_warm_start", k.refine_warm_start},
           {"jam_ratio", k.jam_ratio},
           {"max_steps", k.max_steps},
           {"max_kicks", k.max_kicks},

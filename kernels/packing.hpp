@@ -53,6 +53,7 @@ struct PackingOptions {
   long quench_steps = 1000;             // minimiser steps at the random start before growth control
   double refine_step = 2e-3;            // relative φ step of the refinement after the growth stage
   long refine_budget = 2000;            // minimiser steps of one refinement trial before it counts as jammed
+  bool refine_warm_start = true;        // a refinement trial below a jammed one starts from its relaxed state (else from the densest valid one)
   // Annealed settle: growth holds the largest overlap near anneal_overlap, and the settle lowers
   // that bound by anneal_decay per step (down to anneal_floor, then by 1 % per step): a slow
   // deflation in which fines are squeezed into the voids of the coarse spheres while overlaps

@@ -249,7 +249,8 @@ void JammingProtocol::keep_valid_state() {
 
 // Step 3: from the valid state, fixed-φ trials relaxed to the tolerance: compress by
 // `refine_step` while trials relax, then bisect between the densest valid and the loosest
-// jammed trial until the gap is below density_tolerance (O'Hern et al. 2003).
+// jammed trial until the gap is below density_tolerance (O'Hern et al. 2003). Each trial goes
+// on from the last trial's state (warm start), or after a jammed one from the densest valid.
 void JammingProtocol::refine() {
   double dphi = o_.refine_step;
   while (!reached_target_ && o_.refine_step > 0) {
@@ -275,10 +276,13 @@ void JammingProtocol::refine() {
       dphi = std::min(2.0 * dphi, 16.0 * o_.refine_step);
     } else {
       phi_jammed_ = phi_;
-      // Continue from the last valid state: the jammed trial's overlaps would bias the next one.
-      s.x = best_x_;
-      s.y = best_y_;
-      s.z = best_z_;
+      // Warm start: the next, looser trial goes on from the jammed trial's relaxed state;
+      // otherwise from the last valid state (the jammed trial's overlaps left behind).
+      if (!o_.refine_warm_start) {
+        s.x = best_x_;
+        s.y = best_y_;
+        s.z = best_z_;
+      }
     }
     progress_.report(stage, phi_, r.sums, phi_jammed_, steps_, true);
   }

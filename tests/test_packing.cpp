@@ -166,6 +166,38 @@ TEST_CASE("packing: refinement brackets the jamming density within the tolerance
   CHECK((t.upper_bound - t.packing_density) / t.packing_density <= 1e-4 * (1 + 1e-9));
 }
 
+TEST_CASE("packing: a warm-started bisection brackets the same way and is reproducible") {
+  std::vector<double> d;
+  std::mt19937_64 rng(5);
+  std::lognormal_distribution<double> g(0.0, 0.3);
+  for (int i = 0; i < 400; ++i) d.push_back(g(rng));
+  PackingOptions opt;
+  opt.seed = 7;
+  opt.threads = 1;
+  apply_accuracy(opt, Accuracy::standard);
+  opt.density_tolerance = 1e-4;  // several trials below a jammed one
+  opt.refine_warm_start = true;
+  const Packing warm = pack(d, opt);
+  check_valid(warm, d);
+  REQUIRE(warm.upper_bound > warm.packing_density);
+  CHECK((warm.upper_bound - warm.packing_density) / warm.packing_density <= opt.density_tolerance * (1 + 1e-9));
+  const Packing again = pack(d, opt);
+  CHECK(again.x == warm.x);  // bit for bit
+  CHECK(again.packing_density == warm.packing_density);
+  CHECK(again.steps == warm.steps);
+  // Cold start (each trial from the densest valid state): another trajectory, the same kind of bracket.
+  opt.refine_warm_start = false;
+  const Packing cold = pack(d, opt);
+  check_valid(cold, d);
+  REQUIRE(cold.upper_bound > cold.packing_density);
+  CHECK((cold.upper_bound - cold.packing_density) / cold.packing_density <= opt.density_tolerance * (1 + 1e-9));
+  CHECK(cold.x != warm.x);
+  // Both start from the growth stage's state: never below the fast result.
+  const Packing f = pack(d, fast_options(7));
+  CHECK(warm.packing_density >= f.packing_density);
+  CHECK(cold.packing_density >= f.packing_density);
+}
+
 TEST_CASE("packing: accuracy presets") {
   PackingOptions opt;
   apply_accuracy(opt, Accuracy::fast);

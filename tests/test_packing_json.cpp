@@ -29,6 +29,7 @@ const std::vector<Change> protocol_changes{
     {"quench_steps", [](auto& k) { k.quench_steps += 1; }},
     {"refine_step", [](auto& k) { k.refine_step *= 2; }},
     {"refine_budget", [](auto& k) { k.refine_budget += 1; }},
+    {"refine_warm_start", [](auto& k) { k.refine_warm_start = !k.refine_warm_start; }},
     {"contact_law", [](auto& k) { k.contact_law = kernels::ContactLaw::plain; }},
     {"anneal", [](auto& k) { k.anneal = kernels::Anneal::on; }},
     {"anneal_polydispersity", [](auto& k) { k.anneal_polydispersity *= 2; }},
@@ -83,6 +84,6 @@ TEST_CASE("packing_json: every protocol field of PackingOptions is in the JSON a
     CHECK(io::to_json(k) == base);
     CHECK(fingerprint_with(k) == base_fingerprint);
   }
-  // Every field is one of the two lists (17 + 6 = the fields of PackingOptions today).
-  CHECK(protocol_changes.size() + placement_changes.size() == 23);
+  // Every field is one of the two lists (18 + 6 = the fields of PackingOptions today).
+  CHECK(protocol_changes.size() + placement_changes.size() == 24);
 }
