@@ -1,5 +1,6 @@
-// Behaviour kept through refactoring: fixed seeds give the packings and the estimate recorded
-// at commit a1dd5a2 (before the engine object and the estimate loop), to the last bit. The bits
+// Behaviour kept through refactoring: fixed seeds give the packings and the estimate recorded,
+// to the last bit: the four packings re-recorded for the warm-started refinement (issue 15),
+// the estimate (fast preset, no refinement) as at commit a1dd5a2. The bits
 // depend on the build: whether the compiler contracts a·b + c into FMA instructions and how wide
 // it vectorises (omp simd reductions), so there are two sets: native Release builds on an FMA
 // machine, and portable Release builds (RESOS_NATIVE=OFF; scripts/test.sh runs one). The
@@ -106,17 +107,17 @@ std::vector<double> log_uniform(std::size_t n, double ratio, std::uint64_t seed)
 
 TEST_CASE("golden: monodisperse 10^4, standard preset, seed 1" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(std::vector<double>(10000, 1.0), standard(1));
-  check_golden(p, {0x1.48a820b73016dp-1, 3794, 0x84d1933228a98d1cULL}, {0x1.48aaca7b13731p-1, 3327, 0x90bd411bf8d1fed2ULL});
+  check_golden(p, {0x1.48bd2814f85fp-1, 3008, 0x7f1b55ac3c37d0ceULL}, {0x1.48aaca7b13731p-1, 3372, 0x90bd411bf8d1fed2ULL});
 }
 
 TEST_CASE("golden: log-normal 0.3 10^4, standard preset, seed 2" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(lognormal(10000, 0.3, 7), standard(2));
-  check_golden(p, {0x1.5475d5e513a92p-1, 3161, 0x7fa98122f33de855ULL}, {0x1.545f7771dda6fp-1, 3407, 0xa2473e5e7abb0ca0ULL});
+  check_golden(p, {0x1.5475d5e513a92p-1, 3172, 0xe9b3af816ae65f30ULL}, {0x1.545f7771dda6fp-1, 3475, 0xa2473e5e7abb0ca0ULL});
 }
 
 TEST_CASE("golden: size ratio 1000 (log-uniform) 2·10^4, standard preset, seed 3" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(log_uniform(20000, 1000.0, 9), standard(3));
-  check_golden(p, {0x1.59d69a55eb4b2p-1, 6123, 0x08e2a1ef539cc425ULL}, {0x1.59aa2938ab2c9p-1, 3530, 0xdbfa6880b1c05775ULL});
+  check_golden(p, {0x1.59d69a55eb4b2p-1, 3395, 0xd37ee6d7e6ade52eULL}, {0x1.59aa2938ab2c9p-1, 3613, 0xdbfa6880b1c05775ULL});
 }
 
 TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0.51), standard preset" * doctest::skip(sanitize_build)) {
@@ -130,7 +131,7 @@ TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0
   const FractionSetup& f1 = *setup.nonempty().front();
   const FractionSample sample = make_fraction_sample(psd, f1, o.n, sampling_offset(1, 0, f1.index));
   const auto p = kernels::pack(sample.diameter, standard(packing_seed(1, 0, f1.index)));
-  check_golden(p, {0x1.7120cf87b85e2p-1, 8647, 0x5d75ec732be22cabULL}, {0x1.719b4322bca01p-1, 8746, 0x632eb2ae3083ad0aULL});
+  check_golden(p, {0x1.71500309d57cap-1, 4680, 0xba574c07569e8a28ULL}, {0x1.71f9d58fc5e5bp-1, 5150, 0xf97e3981577a7c1dULL});
 }
 
 TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, one thread)" * doctest::skip(sanitize_build)) {
