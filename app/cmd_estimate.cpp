@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <limits>
@@ -37,6 +38,9 @@
 #include "resos/mixture.hpp"
 #include "resos/setup.hpp"
 #include "resos/systematic_error.hpp"
+#ifdef RESOS_HAVE_MPI
+#include "farm/mpi_farm.hpp"
+#endif
 
 namespace resos::app {
 namespace {
@@ -315,6 +319,14 @@ struct ResumePlace {
 
 void open_resume(ResumePlace& place, const EstimateArgs& a, const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o) {
   place.dir = a.resume;
+  if (!a.resume.empty()) {  // one run at a time writes it (docs/cluster.md)
+    std::error_code ec;
+    fs::create_directories(place.dir, ec);
+    if (ec) throw std::invalid_argument("--resume " + a.resume + ": cannot create it: " + ec.message());
+    place.lock.emplace(place.dir / "lock");
+    if (!place.lock->held())
+      throw std::invalid_argument("--resume " + a.resume + ": another run is writing it (" + (place.dir / "lock").string() + " is locked)");
+  }
   if (a.resume.empty() && !a.no_resume) {
     const fs::path dir = fs::path(".resos-resume") / io::fingerprint(io::resume_inputs(psd, setup, o));
     std::error_code ec;
@@ -392,12 +404,15 @@ std::function<void(const FractionPacking&)> snapshot_writer(const EstimateArgs& 
   };
 }
 
+// How the estimate is run: resos::estimate in this process, or the MPI task farm over the ranks.
+using Estimator = std::function<EstimateResult(const NumberDistribution&, const Setup&, const EstimateOptions&, const EstimateHooks&)>;
+
 // The estimate under the interrupt handler: a first SIGINT/SIGTERM ends it with what it kept.
 EstimateResult run_interruptible(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o, const EstimateHooks& hooks,
-                                 ProgressLine& line, const ResumePlace& place) {
+                                 ProgressLine& line, const ResumePlace& place, const Estimator& run) {
   const InterruptHandler on_signal;
   try {
-    return estimate(psd, setup, o, hooks);
+    return run(psd, setup, o, hooks);
   } catch (const EstimateInterrupted&) {
     line.clear();
     const int status = 128 + interrupt_signal.load();  // as a shell reports a process ended by that signal
@@ -520,10 +535,11 @@ EstimateRun load_run(const EstimateArgs& a) {
   return run;
 }
 
-void run_estimate(const EstimateArgs& a) {
+void run_estimate(const EstimateArgs& a, const Estimator& estimator = estimate, int ranks = 1) {
   const auto t0 = std::chrono::steady_clock::now();
   const EstimateRun run = load_run(a);
-  const EstimateOptions o = estimate_options(a, run.threads);
+  EstimateOptions o = estimate_options(a, run.threads);
+  if (ranks > 1) o.packing.threads = run.threads;  // every rank packs with T threads, from a thread of its own on rank 0
   ResumePlace place;
   open_resume(place, a, run.psd, run.setup, o);
   if (!a.quiet) {
@@ -538,13 +554,51 @@ void run_estimate(const EstimateArgs& a) {
   const EstimateResult r = [&] {
     if (!place.dir.empty()) place.store.emplace(place.dir, run.psd, run.setup, o);
     hooks.store = place.store ? &*place.store : nullptr;
-    return run_interruptible(run.psd, run.setup, o, hooks, line, place);
+    return run_interruptible(run.psd, run.setup, o, hooks, line, place, estimator);
   }();
   print_report(r, run.setup, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   // --compare: the analytical models of models/ beside the estimate.
   const json models_json = a.compare.empty() ? json() : compare_with_models(a.compare, run.mixture, r, a);
   if (!a.json.empty()) write_estimate_json(run, r, place.automatic, models_json);
   remove_automatic_resume(place);
+}
+
+// --jobs and --snapshots belong to one process; the ranks are the farm's parallelism.
+void check_farm_options(const EstimateArgs& a) {
+  if (a.jobs > 1) throw std::invalid_argument("--jobs " + std::to_string(a.jobs) + ": not with MPI ranks (each rank packs one fraction at a time); use more ranks");
+  if (!a.snapshots.empty()) throw std::invalid_argument("--snapshots: not with MPI ranks (the packings are made on other ranks); run one process");
+}
+
+#ifdef RESOS_HAVE_MPI
+// Under mpirun / srun (docs/cluster.md): one rank runs the estimate as today; with more, rank 0
+// farms the packings out and writes everything, the others only pack.
+void run_estimate_mpi(const EstimateArgs& a) {
+  const farm::MpiSession mpi;
+  if (mpi.size() == 1) return run_estimate(a);
+  check_farm_options(a);
+  if (mpi.rank() == 0) {
+    const farm::WorkersReleased release(mpi.size());  // the other ranks stop even if rank 0 fails before the farm starts
+    const int ranks = mpi.size();
+    return run_estimate(a, [ranks](const auto& psd, const auto& setup, const auto& o, const auto& hooks) { return farm::farm_estimate(psd, setup, o, hooks, ranks); }, ranks);
+  }
+  const EstimateRun run = load_run(a);
+  EstimateOptions o = estimate_options(a, run.threads);
+  o.packing.threads = run.threads;
+  const InterruptHandler on_signal;
+  farm::serve_packings(run.psd, run.setup, o);
+  if (interrupt_requested.load()) throw Interrupted("rank " + std::to_string(mpi.rank()) + " interrupted", 128 + interrupt_signal.load());
+}
+#endif
+
+// The estimate command: under an MPI launcher through the farm, else in this process.
+void run_estimate_command(const EstimateArgs& a) {
+#ifdef RESOS_HAVE_MPI
+  if (farm::launched_by_mpi()) return run_estimate_mpi(a);
+#else
+  if (const char* size = std::getenv("OMPI_COMM_WORLD_SIZE"); size && std::atoi(size) > 1)
+    throw std::invalid_argument("estimate: this resos was built without MPI (cmake -DRESOS_MPI=ON); run it without mpirun");
+#endif
+  run_estimate(a);
 }
 
 }  // namespace
@@ -584,7 +638,7 @@ void add_estimate_command(CLI::App& app) {
   cmd->add_option("--compare", args->compare, "print the analytical models beside the estimate; eigen-densities: file | simulate")
       ->check(CLI::IsMember({"file", "simulate"}));
   cmd->add_flag("--quiet", args->quiet, "no setup table or progress lines");
-  cmd->callback([args] { run_estimate(*args); });
+  cmd->callback([args] { run_estimate_command(*args); });
 }
 
 }  // namespace resos::app

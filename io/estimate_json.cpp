@@ -3,6 +3,7 @@
 #include <cmath>
 #include <map>
 
+#include "io/farm_json.hpp"
 #include "io/packing_json.hpp"
 #include "io/resume_store.hpp"
 
@@ -133,7 +134,7 @@ json to_json(const EstimateResult& r) {
     for (const auto& o : rep.fractions) fractions.push_back(fraction_json(o, *setup_of.at(o.fraction)));
   }
   for (const auto& s : r.fractions) summary.push_back(summary_json(s));
-  return {{"estimate", {{"mean", r.mean}, {"stderr", number_or_null(r.standard_error)}, {"repetitions", per_rep}}},
+  json j = {{"estimate", {{"mean", r.mean}, {"stderr", number_or_null(r.standard_error)}, {"repetitions", per_rep}}},
           {"fractions_effective", r.setup.effective},
           {"fractions_total", r.setup.fractions},
           {"seconds", r.seconds},
@@ -155,6 +156,8 @@ json to_json(const EstimateResult& r) {
           {"repetitions", repetitions},
           {"fraction_summary", summary},
           {"fractions", fractions}};
+  if (r.farm) j["mpi"] = to_json(*r.farm);  // only from the MPI task farm: the one-process JSON is unchanged
+  return j;
 }
 
 }  // namespace resos::io

@@ -80,6 +80,9 @@ struct Packing {
   double upper_bound = 0;               // smallest φ found jammed (0 if stopped at target first)
   double max_relative_overlap = 0;      // from the independent verification pass
   bool reached_target = false;          // stopped early at target_density
+  // The largest φ the protocol ever set (growth, trials). Below a target_density t, the run
+  // never met t: the same call with target_density = t gives this very packing (MPI farm).
+  double peak_density = 0;
   bool annealed = false;                // the annealed settle was used (PackingOptions::anneal)
   double polydispersity = 0;            // std(d)/mean(d) of the sample
   long steps = 0;                       // minimiser steps

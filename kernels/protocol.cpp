@@ -203,6 +203,7 @@ JammingProtocol::JammingProtocol(std::span<const double> diameters, const Packin
   // The quench starts above the jamming density of near-monodisperse samples (the density
   // found grows with the quench's start, Chaudhuri et al. 2010); broader samples jam higher.
   phi_ = std::min(o_.initial_density, 0.9 * box_->phi_limit());
+  peak_ = phi_;
   s.scale = box_->scale_for(phi_);
   engine_.emplace(std::move(s), threads_, plan_);
   fire_.emplace(*engine_);
@@ -224,6 +225,7 @@ void JammingProtocol::grow() {
       progress_.report(growth.stage(), growth.phi(), sums, phi_jammed_, steps_ + k, false);
       const bool go = growth.control(sums, steps_ + k);
       phi_ = growth.phi();
+      peak_ = std::max(peak_, phi_);
       return go;
     };
     const auto tick = [&](const ForceSums& sums, long k) {
@@ -261,6 +263,7 @@ void JammingProtocol::refine() {
       phi_ = box_->phi_limit();
     }
     const char* stage = phi_jammed_ > 0 ? "bisect" : "refine";
+    peak_ = std::max(peak_, phi_);
     SphereState& s = engine_->state();
     s.scale = box_->scale_for(phi_);
     const long budget = std::min<long>(o_.refine_budget, o_.max_steps - steps_);
@@ -320,6 +323,7 @@ Packing JammingProtocol::release() {
   out.packing_density = phi_valid_;
   out.upper_bound = phi_jammed_;
   out.reached_target = reached_target_;
+  out.peak_density = peak_;
   out.annealed = anneal_;
   out.polydispersity = polydispersity_;
   out.steps = steps_;

@@ -119,6 +119,7 @@ class JammingProtocol {
   bool anneal_ = false, reached_target_ = false;
   double polydispersity_ = 0;
   double phi_ = 0, phi_valid_ = 0, phi_jammed_ = 0;
+  double peak_ = 0;  // the largest φ set so far (Packing::peak_density)
   long steps_ = 0;
   std::vector<double> best_x_, best_y_, best_z_;
 };

@@ -294,16 +294,45 @@ void FractionRunner::pack(FractionOutcome& o, const FractionTask& task, const Fr
   }
 }
 
+FractionNeed fraction_need(const FractionOutcome& terms, const FractionTask& task, const EstimateOptions& options) {
+  FractionNeed need;
+  need.threshold = task.container_before + terms.volume;  // A_i = C_{1..i−1} + V_i
+  if (!options.skip || task.position == 1) return need;  // C_{1..1} = C_1⁺: nothing to skip or abort on
+  if (should_skip(need.threshold, terms.volume, task.skip_bound)) {
+    need.skip = true;
+    return need;
+  }
+  const double target = abort_density(terms.v_active, terms.v_boundary, need.threshold, terms.weight);
+  if (target < 1.0) need.target_density = target;  // ≥ 1 can never be reached: no abort
+  return need;
+}
+
+FractionOutcome FractionRunner::sample_terms(const FractionTask& task) const {
+  const FractionSample sample = make_fraction_sample(psd_, task.fraction, task.n, sampling_offset(task.seed, task.repetition, task.fraction.index));
+  return sample_terms(task, sample);
+}
+
 // Sample, skip or (resume or pack, with the abort target), then the recursion step
 // C_{1..i} = max(C_i⁺, A_i) (docs/method.md §4–§5).
 FractionOutcome FractionRunner::run_fraction(const FractionTask& task) const {
   stop_if_asked();
   const FractionSample sample = make_fraction_sample(psd_, task.fraction, task.n, sampling_offset(task.seed, task.repetition, task.fraction.index));
-  FractionOutcome o = sample_terms(task, sample);
-  const bool first = task.position == 1;  // C_{1..1} = C_1⁺: nothing to skip or abort on
+  return complete(sample_terms(task, sample), task, [&](FractionOutcome& o) { pack(o, task, sample); });
+}
+
+FractionOutcome FractionRunner::run_fraction(const FractionTask& task, FractionOutcome terms, const std::function<void(FractionOutcome&)>& packed) const {
+  return complete(std::move(terms), task, [&](FractionOutcome& o) {
+    packed(o);
+    if (hooks_.store) hooks_.store->save(o);
+  });
+}
+
+FractionOutcome FractionRunner::complete(FractionOutcome o, const FractionTask& task, const std::function<void(FractionOutcome&)>& pack_it) const {
   EstimateEvent started = event_of(EstimateEventKind::fraction_started, task);
+  const FractionNeed need = fraction_need(o, task, options_);
+  o.threshold = need.threshold;  // terms may have been sampled for another state (MPI farm)
   RecursionStep step;
-  if (options_.skip && !first && should_skip(o.threshold, o.volume, task.skip_bound)) {
+  if (need.skip) {
     o.status = FractionStatus::skipped;
     o.container_volume = o.container_plus = o.local_density = o.packing_density = o.box_length = o.dmax_over_l = nan;
     o.max_relative_overlap = nan;
@@ -311,15 +340,12 @@ FractionOutcome FractionRunner::run_fraction(const FractionTask& task) const {
     emit(started);
     step = floating_step(task.container_before, o.volume);
   } else {
-    if (options_.skip && !first) {
-      const double target = abort_density(o.v_active, o.v_boundary, o.threshold, o.weight);
-      if (target < 1.0) o.target_density = target;  // ≥ 1 can never be reached: no abort
-    }
+    o.target_density = need.target_density;
     const std::optional<FractionOutcome> kept = hooks_.store ? hooks_.store->load(task.repetition, task.fraction.index) : std::nullopt;
     started.note = kept ? "resume" : o.target_density > 0 ? "pack, abort at phi >= " + std::to_string(o.target_density) : "pack";
     if (kept) resume(o, *kept);
     emit(started);
-    if (!kept) pack(o, task, sample);
+    if (!kept) pack_it(o);
     const FractionTerms terms = fraction_terms(o.p, o.active, o.v_active, o.v_boundary, o.container_volume);
     o.container_plus = terms.container;
     o.local_density = terms.local_density;

@@ -126,6 +126,18 @@ struct FractionSummary {
   double seconds = 0;                 // packing time summed over repetitions
 };
 
+// The MPI task farm's facts (docs/cluster.md): ranks, packings handed out, those run ahead of
+// their bound, used or redone, and the packing time they took.
+struct FarmStats {
+  int ranks = 0;
+  int jobs = 0;                   // packings handed out
+  int ahead = 0;                  // of them started ahead of their bound
+  int ahead_used = 0;             // ahead packings that were the one-process packing
+  int redone = 0;                 // packings discarded or abandoned (their work lost)
+  double seconds_ahead_used = 0;  // packing time of the used ahead packings (off the critical path)
+  double seconds_lost = 0;        // packing time of the discarded and abandoned ones
+};
+
 struct EstimateResult {
   NumberDistribution distribution;    // the inputs of the run: distribution, setup, options
   Setup setup;
@@ -142,6 +154,7 @@ struct EstimateResult {
   double seconds = 0;                 // wall time of the whole estimate
   std::string resume_dir;             // ResultStore::location() (empty: no store)
   std::vector<std::string> notes;     // e.g. packed local densities below the skip bound b
+  std::optional<FarmStats> farm;      // set by the MPI task farm with more than one rank
 };
 
 enum class EstimateEventKind { fraction_started, fraction_finished, repetition_finished, packing_progress };
@@ -187,6 +200,16 @@ struct FractionTask {
   double skip_bound = 0;           // b in use: lowered to the smallest local density packed before
 };
 
+// What a fraction needs once the state before it is known (docs/method.md §5): skipped, or
+// packed with the abort target (0: none). Taken from the sample's terms o.volume, o.v_active,
+// o.v_boundary, o.weight and the task's C_{1..i−1} and b.
+struct FractionNeed {
+  bool skip = false;
+  double target_density = 0;
+  double threshold = 0;  // A_i = C_{1..i−1} + V_i
+};
+FractionNeed fraction_need(const FractionOutcome& terms, const FractionTask& task, const EstimateOptions& options);
+
 // Runs single fractions of an estimate: samples, skips or aborts, resumes from the store or
 // packs, applies the recursion step and reports the events. Holds what the fractions of one
 // estimate share: the distribution, the options, the hooks, one lock for the hooks (events,
@@ -197,6 +220,13 @@ class FractionRunner {
   // jobs: repetitions in flight side by side (then the packings poll the cancel flag).
   FractionRunner(const NumberDistribution& psd, const EstimateOptions& options, const EstimateHooks& hooks, int jobs = 1);
   FractionOutcome run_fraction(const FractionTask& task) const;
+  // run_fraction for a packing done elsewhere (an MPI rank): `terms` from sample_terms(task);
+  // `packed` gives the engine's results of this sample at the fraction's target (called only
+  // when the fraction is neither skipped nor kept in the store). The result is saved to the store.
+  FractionOutcome run_fraction(const FractionTask& task, FractionOutcome terms, const std::function<void(FractionOutcome&)>& packed) const;
+  // The sample of the task and its terms (no events): FractionOutcome up to A_i.
+  FractionOutcome sample_terms(const FractionTask& task) const;
+  const ResultStore* store() const { return hooks_.store; }
 
   void emit(const EstimateEvent& event) const;  // to hooks.on_event, under the lock
   void stop_if_asked() const;                   // throws EstimateInterrupted once options.stop is raised
@@ -208,6 +238,7 @@ class FractionRunner {
 
  private:
   FractionOutcome sample_terms(const FractionTask& task, const FractionSample& sample) const;
+  FractionOutcome complete(FractionOutcome o, const FractionTask& task, const std::function<void(FractionOutcome&)>& pack_it) const;
   void resume(FractionOutcome& o, const FractionOutcome& kept) const;
   void pack(FractionOutcome& o, const FractionTask& task, const FractionSample& sample) const;
   kernels::PackingOptions packing_options(const FractionOutcome& o, const FractionTask& task) const;

@@ -5,6 +5,7 @@ packages=(
   g++ cmake ninja-build pkg-config
   libeigen3-dev libtbb-dev libhdf5-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   doctest-dev hdf5-tools python3-h5py python3-numpy
+  libopenmpi-dev openmpi-bin
 )
 # The fuzz targets (cmake -DRESOS_FUZZ=ON, scripts/test.sh): clang-14 with libFuzzer and the
 # sanitizer runtimes.

@@ -9,5 +9,8 @@ if(RESOS_SANITIZE)
   target_compile_definitions(resos_tests PRIVATE RESOS_SANITIZE_BUILD)  # test_golden.cpp skips its cases
 endif()
 add_dependencies(resos_tests resos)
+if(RESOS_MPI AND MPIEXEC_EXECUTABLE)  # tests/test_mpi.cpp: mpirun -np P resos estimate
+  target_compile_definitions(resos_tests PRIVATE RESOS_MPIRUN="${MPIEXEC_EXECUTABLE}")
+endif()
 include(doctest)
 doctest_discover_tests(resos_tests PROPERTIES TIMEOUT 600)
