@@ -49,6 +49,7 @@ add_subdirectory(kernels)
 add_subdirectory(resos)
 add_subdirectory(io)
 add_subdirectory(models)
+add_subdirectory(optimise)
 add_subdirectory(app)
 
 if(RESOS_BUILD_TESTS)

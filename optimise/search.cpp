@@ -1,0 +1,195 @@
+#include "optimise/search.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace resos::optimise {
+namespace {
+
+double unit_of(const ShareSpace& space, int steps) { return space.total / steps; }
+
+Shares snapped(Shares s, double unit) {
+  for (double& x : s) x = std::round(x / unit) * unit;
+  return s;
+}
+
+bool evaluated(const std::vector<Evaluation>& done, const Shares& s, double unit) {
+  return std::any_of(done.begin(), done.end(), [&](const Evaluation& e) { return distance(e.shares, s) < unit / 2; });
+}
+
+std::size_t best_index(const std::vector<Evaluation>& done) {
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < done.size(); ++k)
+    if (done[k].density > done[best].density) best = k;
+  return best;
+}
+
+// The evaluations nearest the best one that the local surface is fitted to: the surface's terms + 2.
+std::vector<SurfacePoint> local_points(const std::vector<Evaluation>& done, int dimension) {
+  const Shares& centre = done[best_index(done)].shares;
+  std::vector<std::size_t> order(done.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return distance(done[a].shares, centre) < distance(done[b].shares, centre); });
+  const std::size_t n = std::min(order.size(), static_cast<std::size_t>(surface_terms(dimension) + 2));
+  std::vector<SurfacePoint> out;
+  for (std::size_t k = 0; k < n; ++k) out.push_back({done[order[k]].shares, done[order[k]].density});
+  return out;
+}
+
+// The surface's best lattice point within `radius` percent of `centre`.
+std::optional<Shares> surface_proposal(const ResponseSurface& surface, const std::vector<Shares>& grid, const Shares& centre, double radius) {
+  std::optional<Shares> best;
+  double value = -std::numeric_limits<double>::infinity();
+  for (const Shares& s : grid)
+    if (distance(s, centre) <= radius + 1e-9 && surface(s) > value) value = surface(s), best = s;
+  return best;
+}
+
+class Searcher {
+ public:
+  Searcher(const ShareSpace& space, const Surrogate& surrogate, const Evaluate& evaluate, const SearchOptions& options, SearchResult& result)
+      : space_(space), surrogate_(surrogate), evaluate_(evaluate), options_(options), result_(result) {}
+
+  void run() {
+    const auto start = std::chrono::steady_clock::now();
+    elapsed_ = options_.elapsed ? options_.elapsed : [start] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    unit_ = unit_of(space_, result_.steps);
+    grid_ = lattice(space_, result_.steps);
+    delta_ = std::max(unit_, std::round(options_.spread / unit_) * unit_);
+    queue_ = options_.grid_steps > 0 ? lattice(space_, options_.grid_steps) : first_design(space_, result_.surrogate.optimum, delta_);
+    const int most = options_.evaluations > 0 ? options_.evaluations : default_evaluations(space_.dimension());
+    for (;;) {
+      if (static_cast<int>(result_.evaluations.size()) >= most) return stop("evaluations");
+      if (options_.budget_seconds > 0 && elapsed_() >= options_.budget_seconds) return stop("budget");
+      std::optional<Shares> next = from_queue();
+      if (!next && options_.grid_steps > 0) return stop("grid");
+      if (!next) next = propose();
+      if (!next) return stop("converged");
+      Evaluation e = evaluate_(*next);
+      e.shares = *next;
+      e.cpm = surrogate_(*next);
+      e.stage = options_.grid_steps > 0 ? "grid" : stage_;
+      result_.evaluations.push_back(e);
+      if (options_.on_evaluation) options_.on_evaluation(result_.evaluations.back(), static_cast<int>(result_.evaluations.size()));
+    }
+  }
+
+ private:
+  void stop(const char* why) { result_.stopped = why; }
+
+  std::optional<Shares> from_queue() {
+    while (!queue_.empty()) {
+      Shares s = queue_.front();
+      queue_.erase(queue_.begin());
+      if (!evaluated(result_.evaluations, s, unit_)) return s;
+    }
+    return std::nullopt;
+  }
+
+  // The surface's maximum within twice the trust radius of the best evaluation; when that is
+  // evaluated already, the radius halves and the pattern around the best is tried at it.
+  std::optional<Shares> propose() {
+    const Shares centre = result_.evaluations[best_index(result_.evaluations)].shares;
+    if (const auto surface = fit_surface(local_points(result_.evaluations, space_.dimension()), space_.total)) {
+      const auto s = surface_proposal(*surface, grid_, centre, 2 * delta_);
+      if (s && !evaluated(result_.evaluations, *s, unit_)) {
+        stage_ = "surface";
+        return s;
+      }
+    }
+    while (delta_ > unit_ + 1e-9 * space_.total) {
+      delta_ = std::max(unit_, std::round(delta_ / 2 / unit_) * unit_);
+      queue_ = first_design(space_, centre, delta_);
+      stage_ = "refine";
+      if (auto s = from_queue()) return s;
+    }
+    return std::nullopt;
+  }
+
+  const ShareSpace& space_;
+  const Surrogate& surrogate_;
+  const Evaluate& evaluate_;
+  const SearchOptions& options_;
+  SearchResult& result_;
+  std::function<double()> elapsed_;
+  std::vector<Shares> grid_, queue_;
+  double unit_ = 1, delta_ = 10;
+  std::string stage_ = "design";
+};
+
+}  // namespace
+
+int default_evaluations(int dimension) { return surface_terms(dimension) + 5; }
+
+SurrogateScan scan_surrogate(const ShareSpace& space, const Surrogate& surrogate, int steps) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SurrogateScan scan;
+  for (const Shares& s : lattice(space, steps)) scan.points.push_back({s, surrogate(s)});
+  for (const SurfacePoint& p : scan.points)
+    if (scan.optimum.empty() || p.density > scan.density) scan.optimum = p.shares, scan.density = p.density;
+  scan.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return scan;
+}
+
+std::vector<Shares> first_design(const ShareSpace& space, const Shares& centre, double delta) {
+  const double unit = space.total / 100000;  // snapping to remove rounding only
+  std::vector<Shares> out{centre};
+  auto add = [&](const Shares& s) {
+    if (within_bounds(space, s, 1e-9 * space.total) && std::none_of(out.begin(), out.end(), [&](const Shares& t) { return distance(s, t) < 1e-6 * space.total; }))
+      out.push_back(snapped(s, unit));
+  };
+  for (std::size_t i = 0; i < centre.size(); ++i)
+    for (std::size_t j = i + 1; j < centre.size(); ++j)
+      for (double sign : {1.0, -1.0}) {
+        Shares s = centre;
+        s[i] += sign * delta, s[j] -= sign * delta;
+        if (!within_bounds(space, s, 1e-9 * space.total)) s = centre, s[i] -= 2 * sign * delta, s[j] += 2 * sign * delta;
+        add(s);
+      }
+  return out;
+}
+
+SearchResult search(const ShareSpace& space, const Surrogate& surrogate, const Evaluate& evaluate, const SearchOptions& options) {
+  SearchResult result;
+  result.steps = options.steps > 0 ? options.steps : lattice_steps(space);
+  result.surrogate = scan_surrogate(space, surrogate, result.steps);
+  if (result.surrogate.points.empty()) throw std::invalid_argument("--bounds: no point of the share lattice lies within the bounds");
+  Searcher(space, surrogate, evaluate, options, result).run();
+  conclude(result, space, surrogate);
+  return result;
+}
+
+void conclude(SearchResult& result, const ShareSpace& space, const Surrogate& surrogate) {
+  if (result.evaluations.empty()) return;
+  const Evaluation& best = result.evaluations[best_index(result.evaluations)];
+  const std::vector<SurfacePoint> near = local_points(result.evaluations, space.dimension());
+  result.surface = fit_surface(near, space.total);
+  result.optimum = best.shares, result.density = best.density, result.from_surface = false;
+  std::vector<SurfacePoint> region;  // the lattice points inside the box of the points fitted
+  if (result.surface) {
+    for (const Shares& s : lattice(space, result.steps)) {
+      bool inside = true;
+      for (std::size_t k = 0; k < s.size() && inside; ++k) {
+        auto [lo, hi] = std::minmax_element(near.begin(), near.end(), [k](const SurfacePoint& a, const SurfacePoint& b) { return a.shares[k] < b.shares[k]; });
+        inside = s[k] >= lo->shares[k] - 1e-9 && s[k] <= hi->shares[k] + 1e-9;
+      }
+      if (inside) region.push_back({s, (*result.surface)(s)});
+    }
+    for (const SurfacePoint& p : region)
+      if (!result.from_surface || p.density > result.density) result.optimum = p.shares, result.density = p.density, result.from_surface = true;
+  }
+  result.standard_error = std::isfinite(best.standard_error) ? best.standard_error : result.surface ? result.surface->residual : 0.0;
+  if (!result.from_surface)
+    for (const Evaluation& e : result.evaluations) region.push_back({e.shares, e.density});
+  result.surface_grid = result.from_surface ? region : std::vector<SurfacePoint>{};
+  result.range.assign(space.members.size(), ShareRange{std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()});
+  for (const SurfacePoint& p : region)
+    if (p.density >= result.density - result.standard_error - 1e-12)
+      for (std::size_t k = 0; k < p.shares.size(); ++k)
+        result.range[k].lo = std::min(result.range[k].lo, p.shares[k]), result.range[k].hi = std::max(result.range[k].hi, p.shares[k]);
+  result.cpm_at_optimum = surrogate(result.optimum);
+}
+
+}  // namespace resos::optimise
