@@ -11,6 +11,7 @@ void add_pack_command(CLI::App& app);      // app/cmd_pack.cpp
 void add_setup_command(CLI::App& app);     // app/cmd_estimate.cpp
 void add_estimate_command(CLI::App& app);  // app/cmd_estimate.cpp
 void add_models_command(CLI::App& app);    // app/cmd_models.cpp
+void add_optimise_command(CLI::App& app);  // app/cmd_optimise.cpp
 
 // Caps OpenMP and oneTBB to the same thread count (never nested); 0 keeps the default.
 // Returns the count in force.

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   resos::app::add_estimate_command(app);
   resos::app::add_pack_command(app);
   resos::app::add_models_command(app);
+  resos::app::add_optimise_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -58,6 +58,7 @@ class Searcher {
     unit_ = unit_of(space_, result_.steps);
     grid_ = lattice(space_, result_.steps);
     delta_ = std::max(unit_, std::round(options_.spread / unit_) * unit_);
+    min_delta_ = std::max(unit_, options_.spread / 4);
     queue_ = options_.grid_steps > 0 ? lattice(space_, options_.grid_steps) : first_design(space_, result_.surrogate.optimum, delta_);
     const int most = options_.evaluations > 0 ? options_.evaluations : default_evaluations(space_.dimension());
     for (;;) {
@@ -89,7 +90,8 @@ class Searcher {
   }
 
   // The surface's maximum within twice the trust radius of the best evaluation; when that is
-  // evaluated already, the radius halves and the pattern around the best is tried at it.
+  // evaluated already, the radius halves and the pattern around the best is tried at it, down to
+  // a quarter of the first spread (finer steps are below what RESOS's noise resolves).
   std::optional<Shares> propose() {
     const Shares centre = result_.evaluations[best_index(result_.evaluations)].shares;
     if (const auto surface = fit_surface(local_points(result_.evaluations, space_.dimension()), space_.total)) {
@@ -99,13 +101,14 @@ class Searcher {
         return s;
       }
     }
-    while (delta_ > unit_ + 1e-9 * space_.total) {
-      delta_ = std::max(unit_, std::round(delta_ / 2 / unit_) * unit_);
+    for (;;) {
+      const double next = std::max(unit_, std::round(delta_ / 2 / unit_) * unit_);
+      if (next < min_delta_ - 1e-9 * space_.total || next >= delta_) return std::nullopt;
+      delta_ = next;
       queue_ = first_design(space_, centre, delta_);
       stage_ = "refine";
       if (auto s = from_queue()) return s;
     }
-    return std::nullopt;
   }
 
   const ShareSpace& space_;
@@ -115,7 +118,7 @@ class Searcher {
   SearchResult& result_;
   std::function<double()> elapsed_;
   std::vector<Shares> grid_, queue_;
-  double unit_ = 1, delta_ = 10;
+  double unit_ = 1, delta_ = 10, min_delta_ = 2.5;
   std::string stage_ = "design";
 };
 

@@ -3,8 +3,8 @@
 // a fine lattice of the share space and places the first RESOS candidates around its optimum;
 // then a quadratic response surface, fitted to the evaluations nearest the best one, proposes the
 // next candidate within a trust region, which halves when the proposal is already evaluated. The
-// search stops when the region is finer than the lattice, after K evaluations, or when the time
-// budget is spent. Evaluations and the surrogate are plain functions, so tests use fakes.
+// search stops when the region would fall below a quarter of the first spread (or the lattice
+// step), after K evaluations, or when the time budget is spent. Evaluations and the surrogate are plain functions, so tests use fakes.
 #include <functional>
 #include <limits>
 #include <optional>

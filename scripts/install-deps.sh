@@ -6,6 +6,9 @@ packages=(
   libeigen3-dev libtbb-dev libhdf5-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   doctest-dev hdf5-tools python3-h5py python3-numpy
 )
+# The diagrams (resos optimise --plot, plot/result_plot.py) and their ctest: matplotlib for
+# /usr/bin/python3.
+packages+=(python3-matplotlib)
 # The fuzz targets (cmake -DRESOS_FUZZ=ON, scripts/test.sh): clang-14 with libFuzzer and the
 # sanitizer runtimes.
 if [ "${RESOS_SKIP_FUZZ:-0}" != 1 ]; then
