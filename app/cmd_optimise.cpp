@@ -169,6 +169,8 @@ void print_result(const optimise::SearchResult& r, const optimise::ShareSpace& s
   std::printf("  within one standard error of it:");
   for (std::size_t k = 0; k < r.range.size(); ++k) std::printf("%s %s %s–%s %%", k ? "," : "", space.members[k].name.c_str(), g(r.range[k].lo, 4).c_str(), g(r.range[k].hi, 4).c_str());
   std::printf("\n  CPM at the RESOS optimum: %.5f\n", r.cpm_at_optimum);
+  const auto best = std::max_element(r.evaluations.begin(), r.evaluations.end(), [](const auto& x, const auto& y) { return x.density < y.density; });
+  std::printf("  best evaluation: %s: %.5f ± %s\n", shares_text(space, best->shares).c_str(), best->density, g(best->standard_error, 2).c_str());
   int resumed = 0;
   for (const auto& e : r.evaluations) resumed += e.resumed ? 1 : 0;
   std::printf("%zu evaluations (%d resumed), stopped: %s; surrogate %.2f s, total %.1f s\n", r.evaluations.size(), resumed, r.stopped.c_str(), r.surrogate.seconds, seconds);

@@ -34,13 +34,17 @@ json optimum_json(const optimise::SearchResult& r, const optimise::ShareSpace& s
   for (std::size_t k = 0; k < r.range.size(); ++k) range.push_back({{"member", space.members[k].name}, {"lo", r.range[k].lo}, {"hi", r.range[k].hi}});
   const Mixture best = optimise::with_shares(mixture, space, r.optimum);
   for (const Component& c : best.components) components[c.name] = c.share;
+  const optimise::Evaluation* top = &r.evaluations.front();  // the best estimate, beside the surface's optimum
+  for (const auto& e : r.evaluations)
+    if (e.density > top->density) top = &e;
   return {{"shares", r.optimum},
           {"density", r.density},
           {"standard_error", number_or_null(r.standard_error)},
           {"from_surface", r.from_surface},
           {"range", range},
           {"cpm", number_or_null(r.cpm_at_optimum)},
-          {"component_shares", components}};
+          {"component_shares", components},
+          {"best_evaluation", {{"shares", top->shares}, {"density", top->density}, {"standard_error", number_or_null(top->standard_error)}}}};
 }
 
 }  // namespace
