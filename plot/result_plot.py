@@ -158,7 +158,7 @@ def draw_ternary(result, out):
     members = [m["name"] for m in need(result, "members")]
     total = need(result, "total")
     ev, shares, dens, _ = evaluations(result)
-    fig, ax = plt.subplots(figsize=(7.5, 6.8))
+    fig, ax = plt.subplots(figsize=(10, 7))
     h = math.sqrt(3) / 2
     ax.plot([0, 1, 0.5, 0], [0, 0, h, 0], color="black", lw=1)
     for k in range(1, 10):  # 10 % guide lines parallel to each side
@@ -191,7 +191,7 @@ def draw_ternary(result, out):
     ax.set_ylim(-0.12, h + 0.1)
     ax.set_aspect("equal")
     ax.axis("off")
-    ax.set_title(f"{result.get('mixture', {}).get('name', '')}: packing density (shares of {total:g} %)")
+    ax.set_title(f"{result.get('mixture', {}).get('name', '')}\npacking density (shares of {total:g} %)", fontsize=10)
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
     fig.savefig(out)
