@@ -59,6 +59,7 @@ if(RESOS_MPI)
     set(RESOS_MPI OFF)
   endif()
 endif()
+add_subdirectory(optimise)
 add_subdirectory(app)
 
 if(RESOS_BUILD_TESTS)

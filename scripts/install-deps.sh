@@ -7,6 +7,9 @@ packages=(
   doctest-dev hdf5-tools python3-h5py python3-numpy
   libopenmpi-dev openmpi-bin
 )
+# The diagrams (resos optimise --plot, plot/result_plot.py) and their ctest: matplotlib for
+# /usr/bin/python3.
+packages+=(python3-matplotlib)
 # The fuzz targets (cmake -DRESOS_FUZZ=ON, scripts/test.sh): clang-14 with libFuzzer and the
 # sanitizer runtimes.
 if [ "${RESOS_SKIP_FUZZ:-0}" != 1 ]; then
