@@ -120,34 +120,23 @@ Handle make_space(const std::vector<hsize_t>& dims, const std::vector<hsize_t>& 
                 H5Sclose, "cannot create dataspace");
 }
 
-bool is_ascii(const std::string& text) {
-  return std::all_of(text.begin(), text.end(), [](char c) { return static_cast<unsigned char>(c) < 0x80; });
-}
-
-// Fixed-length, null-terminated string type (H5MD's most widely read string form); UTF-8 only
-// where the text needs it.
-Handle string_type(std::size_t max_length, bool ascii) {
+// Variable-length UTF-8 strings: h5py (and so MDAnalysis) reads them as text (str), where
+// fixed-length strings come back as bytes.
+Handle string_type() {
   Handle type(H5Tcopy(H5T_C_S1), H5Tclose, "cannot create string type");
-  check(H5Tset_size(type.get(), max_length + 1), "cannot size string type");
-  check(H5Tset_strpad(type.get(), H5T_STR_NULLTERM), "cannot set string padding");
-  check(H5Tset_cset(type.get(), ascii ? H5T_CSET_ASCII : H5T_CSET_UTF8), "cannot set string encoding");
+  check(H5Tset_size(type.get(), H5T_VARIABLE), "cannot make string type variable-length");
+  check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "cannot set string encoding");
   return type;
 }
 
 void write_string_attribute(hid_t object, const std::string& name, const std::vector<std::string>& values, bool scalar) {
-  std::size_t length = 0;
-  bool ascii = true;
-  for (const auto& v : values) {
-    length = std::max(length, v.size());
-    ascii = ascii && is_ascii(v);
-  }
-  auto type = string_type(length, ascii);
-  std::vector<char> buffer(values.size() * (length + 1), '\0');
-  for (std::size_t i = 0; i < values.size(); ++i) std::copy(values[i].begin(), values[i].end(), buffer.begin() + i * (length + 1));
+  auto type = string_type();
+  std::vector<const char*> pointers;
+  for (const auto& v : values) pointers.push_back(v.c_str());
   auto space = scalar ? make_space({}) : make_space({values.size()});
   Handle attribute(H5Acreate2(object, name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
                    "cannot create attribute " + name);
-  check(H5Awrite(attribute.get(), type.get(), buffer.data()), "cannot write attribute " + name);
+  check(H5Awrite(attribute.get(), type.get(), pointers.data()), "cannot write attribute " + name);
 }
 
 void write_string_attribute(hid_t object, const std::string& name, const std::string& value) {
@@ -241,7 +230,9 @@ void write_h5md(const std::filesystem::path& file_path, const Snapshot& s) {
       buffer[3 * i + 1] = s.y[i];
       buffer[3 * i + 2] = s.z[i];
     }
-    write_time_series(trajectory.get(), "position", {n, 3}, buffer.data(), s.unit);
+    // No `unit` on position/value: MDAnalysis refuses to open a file whose position unit it does
+    // not know (mm, um); the length unit stays on box/edges/value and radius (docs/outputs.md).
+    write_time_series(trajectory.get(), "position", {n, 3}, buffer.data(), {});
 
     buffer.resize(n);
     for (std::size_t i = 0; i < n; ++i) buffer[i] = 0.5 * s.diameter[i];  // radius = d/2
@@ -266,9 +257,10 @@ void write_h5md(const std::filesystem::path& file_path, const Snapshot& s) {
   }
   {
     auto parameters = make_group(file.get(), "parameters");
+    auto text = string_type();
     for (const auto& [key, value] : s.text_parameters) {
-      auto type = string_type(value.size(), is_ascii(value));
-      write_dataset(parameters.get(), key, type.get(), type.get(), {}, value.c_str());
+      const char* pointer = value.c_str();
+      write_dataset(parameters.get(), key, text.get(), text.get(), {}, &pointer);
     }
     for (const auto& [key, value] : s.number_parameters)
       write_dataset(parameters.get(), key, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, &value);
@@ -292,9 +284,10 @@ std::string xml_escape(const std::string& text) {
   return out;
 }
 
-// XDMF 3 sidecar: N vertices (Polyvertex) placed at position/value[0] (a HyperSlab of the
-// [1][N][3] dataset), with radius, active and fraction as point data for ParaView's Point
-// Gaussian or Glyph (scale by radius).
+// XDMF 3 sidecar: N vertices (Polyvertex) placed at the 3N values of the one-frame [1][N][3]
+// position dataset, read whole (ParaView's Xdmf3 reader finds no points through a HyperSlab and
+// its XDMF 2 reader logs "Cannot find DataItem element"), with radius, active and fraction as
+// point data for ParaView's Point Gaussian or Glyph (scale by radius).
 std::string xdmf_text(const std::string& h5_name, const Snapshot& s) {
   const std::size_t n = s.x.size();
   const std::string file = xml_escape(h5_name);
@@ -314,11 +307,8 @@ std::string xdmf_text(const std::string& h5_name, const Snapshot& s) {
       << "\" Format=\"HDF\">" << file << ":" << kId << "</DataItem>\n"
       << "      </Topology>\n"
       << "      <Geometry GeometryType=\"XYZ\">\n"
-      << "        <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << ns << " 3\" Type=\"HyperSlab\">\n"
-      << "          <DataItem Dimensions=\"3 3\" NumberType=\"UInt\" Format=\"XML\">0 0 0 1 1 1 1 " << ns << " 3</DataItem>\n"
-      << "          <DataItem Dimensions=\"1 " << ns << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << file
+      << "        <DataItem Dimensions=\"1 " << ns << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << file
       << ":" << kPositionValue << "</DataItem>\n"
-      << "        </DataItem>\n"
       << "      </Geometry>\n";
   struct Field {
     const char* name;
@@ -371,14 +361,20 @@ void validate(const std::filesystem::path& path, const Snapshot& s) {
     if (value.find('\0') != std::string::npos) invalid("text parameter '" + key + "' contains a NUL character");
   }
   for (const auto& [key, value] : s.number_parameters) check_name(key);
+}
+
+}  // namespace
+
+void check_snapshot_path(const std::filesystem::path& path) {
   const std::string h5_name = path.filename().string();
+  auto invalid = [&](const std::string& what) { throw std::invalid_argument("snapshot " + path.string() + ": " + what); };
   if (h5_name.empty()) invalid("the path names no file");
   if (xdmf_path(path) == path) invalid("the snapshot must not have the extension .xdmf (its sidecar's)");
   // XDMF separates file and dataset with ':', so the sidecar could not name such a file.
   if (h5_name.find(':') != std::string::npos) invalid("the file name must not contain ':' (XDMF cannot reference it)");
+  check_output_path(path);
+  check_output_path(xdmf_path(path));
 }
-
-}  // namespace
 
 std::filesystem::path xdmf_path(const std::filesystem::path& h5_path) {
   auto sidecar = h5_path;
@@ -388,6 +384,7 @@ std::filesystem::path xdmf_path(const std::filesystem::path& h5_path) {
 
 void write_snapshot(const std::filesystem::path& path, const Snapshot& snapshot) {
   validate(path, snapshot);
+  check_snapshot_path(path);  // the sidecar's path too, before the .h5 is written
   const auto sidecar = xdmf_path(path);
   {
     std::lock_guard lock(hdf5_mutex());

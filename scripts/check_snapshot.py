@@ -8,7 +8,8 @@ and prints one JSON object on stdout:
   {"n", "box_length", "packing_density", "max_relative_overlap", ...}
 Extra keys: n_active, n_boundary, packing_density_active, local_density
 (= V_active / (V_box - V_boundary), the RESOS local density), max_overlap_pair, d_max_over_L,
-minimum_image_valid, fractions, frame, unit, xdmf ("ok" | "missing"). With --diameters FILE the
+minimum_image_valid, fractions, frame, unit (of the positions, else of the radii or box),
+xdmf ("ok" | "missing"). With --diameters FILE the
 spheres' diameters go to FILE, one per line.
 
 Pairs are found by brute force (numpy, blocks) up to --brute-force-limit spheres (default 2000)
@@ -104,6 +105,16 @@ def box_edges(trajectory, frame):
     require(edges.shape == (3,), "box edges have shape %s, expected (3,) or (3, 3)" % (edges.shape,))
     require(np.all(np.isfinite(edges)) and np.all(edges > 0), "box edges %s are not positive" % edges)
     return edges
+
+
+def length_unit(trajectory):
+    """The H5MD `unit` of positions, else of the radii or the box (resos writes it on these two:
+    docs/outputs.md, "Units"); "" if none."""
+    edges = trajectory["box/edges"]
+    for item in (trajectory["position/value"], trajectory["radius"], edges["value"] if isinstance(edges, h5py.Group) else edges):
+        if "unit" in item.attrs:
+            return text(item.attrs["unit"])
+    return ""
 
 
 def per_particle(trajectory, name, frame, n, dtype):
@@ -283,7 +294,7 @@ def analyse(path, frame, brute_force_limit):
         if active is not None:
             require(np.all((active == 0) | (active == 1)), "active holds values other than 0 and 1")
         box = box_edges(trajectory, frame)
-        unit = text(trajectory["position/value"].attrs["unit"]) if "unit" in trajectory["position/value"].attrs else ""
+        unit = length_unit(trajectory)
         xdmf = check_xdmf(path, f, n)
 
     volume = float(np.prod(box))
