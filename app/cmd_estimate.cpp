@@ -366,12 +366,21 @@ std::function<void(const EstimateEvent&)> progress_report(ProgressLine& line) {
   };
 }
 
-// One H5MD snapshot per fresh packing, rep%04d_fraction%04d.h5 in the --snapshots folder.
+// The --snapshots file of one packing: DIR/repRRRR_fractionFFFF.h5.
+fs::path snapshot_file(const EstimateArgs& a, int repetition, int fraction) {
+  char name[64];
+  std::snprintf(name, sizeof name, "rep%04d_fraction%04d.h5", repetition, fraction);
+  return fs::path(a.snapshots) / name;
+}
+
+// One H5MD snapshot per fresh packing in the --snapshots folder; every name it may write is
+// checked first, so a bad one fails the run before the first packing, not after it.
 std::function<void(const FractionPacking&)> snapshot_writer(const EstimateArgs& a, const Mixture& mixture, const std::string& path, const Setup& setup) {
   fs::create_directories(a.snapshots);
+  for (int repetition = 0; repetition < a.repeat; ++repetition)
+    for (const auto& f : setup.fraction)
+      if (!f.empty) io::check_snapshot_path(snapshot_file(a, repetition, f.index));
   return [&a, &mixture, path, &setup](const FractionPacking& p) {
-    char name[64];
-    std::snprintf(name, sizeof name, "rep%04d_fraction%04d.h5", p.outcome.repetition, p.outcome.fraction);
     const std::vector<std::int32_t> ids = fraction_ids(setup, p.sample.diameter);  // the snapshot holds spans
     io::Snapshot s;
     s.box_length = p.packing.box_length;
@@ -388,7 +397,7 @@ std::function<void(const FractionPacking&)> snapshot_writer(const EstimateArgs& 
                            {"p", p.fraction.p},                        {"boundary_ratio", p.fraction.boundary_ratio},
                            {"packing_density", p.packing.packing_density}, {"local_density", p.outcome.local_density},
                            {"seed", static_cast<double>(a.seed)},      {"n", static_cast<double>(setup.n)}};
-    io::write_snapshot(fs::path(a.snapshots) / name, s);
+    io::write_snapshot(snapshot_file(a, p.outcome.repetition, p.outcome.fraction), s);
   };
 }
 
