@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   resos::app::add_estimate_command(app);
   resos::app::add_pack_command(app);
   resos::app::add_models_command(app);
+  resos::app::add_plot_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -47,6 +48,8 @@ int main(int argc, char** argv) {
     // One line, like every other error (docs/cli.md); `resos CMD --help` lists the options.
     std::fprintf(stderr, "resos: error: %s (see --help)\n", e.what());
     return 2;
+  } catch (const resos::app::ExitStatus& e) {
+    return e.status;  // the helper's own error is on stderr already
   } catch (const resos::app::Interrupted& e) {
     std::fflush(stdout);
     std::fprintf(stderr, "resos: %s\n", e.what());
