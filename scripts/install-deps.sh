@@ -11,6 +11,12 @@ packages=(
 if [ "${RESOS_SKIP_FUZZ:-0}" != 1 ]; then
   packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev)
 fi
+# The tests that read snapshots with the tools users have (MDAnalysis, ParaView under xvfb-run)
+# and draw them (resos plot: matplotlib): scripts/test.sh sets RESOS_TEST_TOOLS=1; the default
+# build and scripts/quickstart.sh do not need them (tests/python/CMakeLists.txt skips what is missing).
+if [ "${RESOS_TEST_TOOLS:-0}" = 1 ]; then
+  packages+=(python3-matplotlib python3-mdanalysis python3-paraview paraview xvfb xauth)
+fi
 # Opt-in: the GPU build (cmake -DRESOS_OFFLOAD=ON, docs/gpu.md). The default build never needs it.
 if [ "${RESOS_OFFLOAD:-0}" = 1 ]; then
   packages+=(gcc-12-offload-nvptx libgomp-plugin-nvptx1)

@@ -5,7 +5,7 @@
 # RESOS_FUZZ_SECONDS (default 60) with ASan+UBSan (skip with RESOS_SKIP_FUZZ=1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/install-deps.sh
+RESOS_TEST_TOOLS=1 bash scripts/install-deps.sh  # also the Python tools of tests/python
 jobs=$(nproc)
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DRESOS_BUILD_TESTS=ON
 cmake --build build -j "$jobs"

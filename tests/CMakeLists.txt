@@ -11,3 +11,4 @@ endif()
 add_dependencies(resos_tests resos)
 include(doctest)
 doctest_discover_tests(resos_tests PROPERTIES TIMEOUT 600)
+add_subdirectory(python)  # the Python-tool tests (MDAnalysis, ParaView, resos plot), where the tools are installed

@@ -8,7 +8,9 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <algorithm>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <set>
 #include <sstream>
@@ -125,7 +127,9 @@ out = {
   "position": t["position/value"][0].tolist(),
   "position_step": t["position/step"][()].tolist(),
   "position_time": t["position/time"][()].tolist(),
-  "position_unit": s(t["position/value"].attrs["unit"]),
+  "position_has_unit": "unit" in t["position/value"].attrs,
+  "string_types": sorted({type(v).__name__ for v in [f["h5md/author"].attrs["name"], f["h5md/creator"].attrs["name"],
+                          t["radius"].attrs["unit"], t["box/edges/value"].attrs["unit"], *t["box"].attrs["boundary"]]}),
   "radius": t["radius"][()].tolist(),
   "radius_unit": s(t["radius"].attrs["unit"]),
   "active": t["active"][()].tolist(),
@@ -141,8 +145,8 @@ out["xdmf_topology"] = grid.find("Topology").get("TopologyType")
 out["xdmf_n"] = int(grid.find("Topology").get("NumberOfElements"))
 out["xdmf_hdf"] = sorted((d.text.strip(), d.get("Dimensions")) for d in x.iter("DataItem") if d.get("Format") == "HDF")
 out["xdmf_attributes"] = sorted((a.get("Name"), a.get("Center")) for a in grid.findall("Attribute"))
-hs = grid.find("Geometry/DataItem")
-out["xdmf_hyperslab"] = [hs.get("ItemType"), hs.get("Dimensions"), hs.find("DataItem").text.split()]
+geometry = grid.find("Geometry/DataItem")
+out["xdmf_geometry"] = [geometry.get("Format"), geometry.get("Dimensions"), geometry.text.strip()]
 print(json.dumps(out))
 )PY";
 
@@ -158,13 +162,13 @@ TEST_CASE("snapshot: H5MD layout and values read back by h5py, h5dump and the XD
   // Exactly the two outputs, no temporary left behind.
   CHECK(dir.entries() == std::set<std::string>{"packing.h5", "packing.xdmf"});
 
-  SUBCASE("the XDMF sidecar names the dataset paths, N and the [1][N][3] hyperslab") {
+  SUBCASE("the XDMF sidecar names the dataset paths, N and the whole [1][N][3] positions") {
     const std::string xdmf = read_text(resos::io::xdmf_path(h5));
     CHECK(xdmf.find("TopologyType=\"Polyvertex\" NumberOfElements=\"10\"") != std::string::npos);
     CHECK(xdmf.find("packing.h5:/particles/trajectory/position/value") != std::string::npos);
-    CHECK(xdmf.find("ItemType=\"HyperSlab\" Dimensions=\"10 3\"") != std::string::npos);
-    CHECK(xdmf.find(">0 0 0 1 1 1 1 10 3<") != std::string::npos);
-    CHECK(xdmf.find("Dimensions=\"1 10 3\"") != std::string::npos);
+    // No HyperSlab: ParaView's Xdmf3 reader finds no points through it (tests/python/test_paraview.py).
+    CHECK(xdmf.find("HyperSlab") == std::string::npos);
+    CHECK(xdmf.find("<Geometry GeometryType=\"XYZ\">\n        <DataItem Dimensions=\"1 10 3\" NumberType=\"Float\"") != std::string::npos);
     for (const char* name : {"radius", "active", "fraction"}) {
       CHECK(xdmf.find(std::string("<Attribute Name=\"") + name + "\" AttributeType=\"Scalar\" Center=\"Node\">") != std::string::npos);
       CHECK(xdmf.find(std::string("packing.h5:/particles/trajectory/") + name + "<") != std::string::npos);
@@ -181,6 +185,8 @@ TEST_CASE("snapshot: H5MD layout and values read back by h5py, h5dump and the XD
     REQUIRE(status_b == 0);
     CHECK(boundary.find("( 3 )") != std::string::npos);
     CHECK(boundary.find("(0): \"periodic\", \"periodic\", \"periodic\"") != std::string::npos);
+    CHECK(boundary.find("STRSIZE H5T_VARIABLE") != std::string::npos);  // variable-length UTF-8 strings
+    CHECK(boundary.find("CSET H5T_CSET_UTF8") != std::string::npos);
     const auto [status_r, radius] = run("/usr/bin/h5dump -d /particles/trajectory/radius " + quote(h5));
     REQUIRE(status_r == 0);
     CHECK(radius.find("H5T_IEEE_F64LE") != std::string::npos);
@@ -219,7 +225,8 @@ TEST_CASE("snapshot: H5MD layout and values read back by h5py, h5dump and the XD
     CHECK(got["position_maxshape"] == nlohmann::json({-1, 10, 3}));  // [variable][N][3]
     CHECK(got["position_step"] == nlohmann::json({0}));
     CHECK(got["position_time"] == nlohmann::json({0.0}));
-    CHECK(got["position_unit"] == "mm");
+    CHECK(got["position_has_unit"] == false);  // MDAnalysis refuses units it does not know (docs/outputs.md)
+    CHECK(got["string_types"] == nlohmann::json({"str"}));  // text, not bytes
     CHECK(got["radius_unit"] == "mm");
     CHECK(got["active_dtype"] == "uint8");
     CHECK(got["fraction_dtype"] == "int32");
@@ -246,7 +253,7 @@ TEST_CASE("snapshot: H5MD layout and values read back by h5py, h5dump and the XD
       ["packing.h5:/particles/trajectory/position/value", "1 10 3"],
       ["packing.h5:/particles/trajectory/radius", "10"]])"));
     CHECK(got["xdmf_attributes"] == nlohmann::json::parse(R"([["active", "Node"], ["fraction", "Node"], ["radius", "Node"]])"));
-    CHECK(got["xdmf_hyperslab"] == nlohmann::json::parse(R"(["HyperSlab", "10 3", ["0","0","0","1","1","1","1","10","3"]])"));
+    CHECK(got["xdmf_geometry"] == nlohmann::json::parse(R"(["HDF", "1 10 3", "packing.h5:/particles/trajectory/position/value"])"));
   }
 
   SUBCASE("scripts/check_snapshot.py recomputes density and overlap independently") {
@@ -394,6 +401,93 @@ TEST_CASE("snapshot: errors name the path and leave no file under the final name
     s.diameter = {};
     refused(s, "no spheres");
   }
+}
+
+TEST_CASE("snapshot: check_snapshot_path refuses, before anything is written, what write_snapshot would") {
+  TempDir dir;
+  CHECK_NOTHROW(resos::io::check_snapshot_path(dir.path / "fine.h5"));
+  CHECK_THROWS_WITH_AS(resos::io::check_snapshot_path(dir.path / "a:b.h5"), doctest::Contains("':'"), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(resos::io::check_snapshot_path(dir.path / "x.xdmf"), doctest::Contains(".xdmf"), std::invalid_argument);
+  fs::create_directory(dir.path / "taken.xdmf");  // the sidecar's name is a folder
+  CHECK_THROWS_WITH_AS(resos::io::check_snapshot_path(dir.path / "taken.h5"), doctest::Contains("taken.xdmf"), std::runtime_error);
+  fs::create_directory(dir.path / "folder.h5");
+  CHECK_THROWS_WITH_AS(resos::io::check_snapshot_path(dir.path / "folder.h5"), doctest::Contains("folder.h5"), std::runtime_error);
+  CHECK(dir.entries() == std::set<std::string>{"folder.h5", "taken.xdmf"});
+}
+
+// Each sphere's fraction id, active flag and diameter in an estimate's snapshots, as h5py reads them.
+constexpr const char* kFractionReader = R"PY(
+import glob, json, os, sys
+import h5py
+out = {}
+for path in sorted(glob.glob(os.path.join(sys.argv[1], "*.h5"))):
+    with h5py.File(path, "r") as f:
+        t = f["particles/trajectory"]
+        out[os.path.basename(path)] = {"fraction": t["fraction"][()].tolist(), "active": t["active"][()].tolist(),
+                                       "d": (2 * t["radius"][()]).tolist(), "of": int(f["parameters/fraction"][()])}
+print(json.dumps(out))
+)PY";
+
+TEST_CASE("snapshot: estimate --snapshots stores each sphere's fraction id, read back by h5py" * doctest::timeout(300)) {
+  if (!python_has_h5py()) {
+    MESSAGE("skipped: /usr/bin/python3 has no h5py (install python3-h5py)");
+    return;
+  }
+  TempDir dir("fraction_ids");
+  const std::string command = std::string(RESOS_BINARY) + " estimate " + quote(fs::path(RESOS_SOURCE_DIR) / "examples" / "lognormal_0.2.toml") +
+                              " --n 1500 --fractions 2 --no-skip --seed 2 --threads 1 --accuracy fast --quiet --no-resume --json " +
+                              quote(dir.path / "a.json") + " --snapshots " + quote(dir.path / "snap");
+  const auto done = resos_test::run(command, dir.path);
+  REQUIRE_MESSAGE(done.status == 0, done.err);
+  const auto result = resos::io::read_json_file(dir.path / "a.json");
+  std::map<int, std::pair<double, double>> range;  // fraction index -> (t_{i-1}, t_i]
+  for (const auto& f : result.at("fractions")) range[f.at("fraction").get<int>()] = {f.at("lower").get<double>(), f.at("upper").get<double>()};
+  REQUIRE(range.size() == 2);
+  write_text(dir.path / "read.py", kFractionReader);
+  const auto [status, output] = run("/usr/bin/python3 " + quote(dir.path / "read.py") + " " + quote(dir.path / "snap"));
+  REQUIRE_MESSAGE(status == 0, output);
+  const auto files = nlohmann::json::parse(output);
+  REQUIRE(files.size() == 2);
+  for (const auto& [name, f] : files.items()) {
+    CAPTURE(name);
+    const int own = f.at("of").get<int>();
+    CHECK(name == "rep0000_fraction000" + std::to_string(own) + ".h5");
+    std::size_t active = 0, boundary = 0;
+    for (std::size_t i = 0; i < f.at("d").size(); ++i) {
+      const int id = f.at("fraction")[i].get<int>();
+      const double d = f.at("d")[i].get<double>();
+      REQUIRE(range.count(id) == 1);
+      CHECK(d > range[id].first * (1 - 1e-12));  // the sphere lies in its fraction's range
+      CHECK(d <= range[id].second * (1 + 1e-12));
+      if (f.at("active")[i].get<int>() == 1) {
+        CHECK(id == own);  // active spheres are the fraction's own
+        ++active;
+      } else {
+        CHECK(id > own);  // boundary spheres come from the larger fractions
+        ++boundary;
+      }
+    }
+    CHECK(active > 0);
+    if (own == 2)
+      CHECK(boundary == 0);  // the last fraction has no boundary spheres
+    else
+      CHECK(boundary > 0);
+  }
+}
+
+TEST_CASE("snapshot: estimate --snapshots checks every file name before the first packing") {
+  TempDir dir("snapshot_names");
+  fs::create_directories(dir.path / "snap" / "rep0000_fraction0002.xdmf");  // a folder where a sidecar goes
+  const std::string command = std::string(RESOS_BINARY) + " estimate " + quote(fs::path(RESOS_SOURCE_DIR) / "examples" / "lognormal_0.2.toml") +
+                              " --n 1500 --fractions 2 --no-skip --seed 2 --threads 1 --accuracy fast --quiet --no-resume --json " +
+                              quote(dir.path / "a.json") + " --snapshots " + quote(dir.path / "snap");
+  const auto done = resos_test::run(command, dir.path);
+  CHECK(done.status != 0);
+  CHECK(std::count(done.err.begin(), done.err.end(), '\n') == 1);
+  CHECK(done.err.find("rep0000_fraction0002.xdmf") != std::string::npos);
+  CHECK(!fs::exists(dir.path / "a.json"));
+  // Refused before the first packing: fraction 1's snapshot was never written.
+  CHECK(!fs::exists(dir.path / "snap" / "rep0000_fraction0001.h5"));
 }
 
 TEST_CASE("json_file (test_snapshot.cpp): round trip, pretty format, errors naming the file or key") {
