@@ -200,8 +200,50 @@ std::string author_name(const Snapshot& snapshot) {
 
 bool use_int64_ids(std::size_t n) { return n > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()); }
 
-void write_h5md(const std::filesystem::path& file_path, const Snapshot& s) {
+// /particles/trajectory: the box, the positions and the per-particle elements.
+void write_particles(hid_t file, const Snapshot& s) {
   const std::size_t n = s.x.size();
+  auto particles = make_group(file, "particles");
+  auto trajectory = make_group(particles.get(), "trajectory");
+  auto box = make_group(trajectory.get(), "box");
+  write_int_attribute(box.get(), "dimension", {3}, true);
+  write_string_attribute(box.get(), "boundary", {"periodic", "periodic", "periodic"}, false);
+  const double edges[3] = {s.box_length, s.box_length, s.box_length};
+  write_time_series(box.get(), "edges", {3}, edges, s.unit);
+
+  std::vector<double> buffer(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    buffer[3 * i] = s.x[i];
+    buffer[3 * i + 1] = s.y[i];
+    buffer[3 * i + 2] = s.z[i];
+  }
+  // No `unit` on position/value: MDAnalysis refuses to open a file whose position unit it does
+  // not know (mm, um); the length unit stays on box/edges/value and radius (docs/outputs.md).
+  write_time_series(trajectory.get(), "position", {n, 3}, buffer.data(), {});
+
+  buffer.resize(n);
+  for (std::size_t i = 0; i < n; ++i) buffer[i] = 0.5 * s.diameter[i];  // radius = d/2
+  write_dataset(trajectory.get(), "radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {n}, buffer.data(), s.unit);
+
+  const std::vector<std::uint8_t> all_active(s.active.empty() ? n : 0, 1);
+  write_dataset(trajectory.get(), "active", H5T_STD_U8LE, H5T_NATIVE_UINT8, {n},
+                s.active.empty() ? all_active.data() : s.active.data());
+  const std::vector<std::int32_t> no_fraction(s.fraction.empty() ? n : 0, 0);
+  write_dataset(trajectory.get(), "fraction", H5T_STD_I32LE, H5T_NATIVE_INT32, {n},
+                s.fraction.empty() ? no_fraction.data() : s.fraction.data());
+  // H5MD `id` element (0..N-1); the XDMF sidecar also uses it as the vertex connectivity.
+  if (use_int64_ids(n)) {
+    std::vector<std::int64_t> id(n);
+    std::iota(id.begin(), id.end(), std::int64_t{0});
+    write_dataset(trajectory.get(), "id", H5T_STD_I64LE, H5T_NATIVE_INT64, {n}, id.data());
+  } else {
+    std::vector<std::int32_t> id(n);
+    std::iota(id.begin(), id.end(), std::int32_t{0});
+    write_dataset(trajectory.get(), "id", H5T_STD_I32LE, H5T_NATIVE_INT32, {n}, id.data());
+  }
+}
+
+void write_h5md(const std::filesystem::path& file_path, const Snapshot& s) {
   Handle access(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "cannot create file access properties");
   // HDF5 file format 2 (H5MD recommends it), readable by any HDF5 >= 1.8.
   check(H5Pset_libver_bounds(access.get(), H5F_LIBVER_V18, H5F_LIBVER_V18), "cannot set file format version");
@@ -215,46 +257,7 @@ void write_h5md(const std::filesystem::path& file_path, const Snapshot& s) {
     write_string_attribute(creator.get(), "name", "resos");
     write_string_attribute(creator.get(), "version", RESOS_VERSION_STRING);
   }
-  {
-    auto particles = make_group(file.get(), "particles");
-    auto trajectory = make_group(particles.get(), "trajectory");
-    auto box = make_group(trajectory.get(), "box");
-    write_int_attribute(box.get(), "dimension", {3}, true);
-    write_string_attribute(box.get(), "boundary", {"periodic", "periodic", "periodic"}, false);
-    const double edges[3] = {s.box_length, s.box_length, s.box_length};
-    write_time_series(box.get(), "edges", {3}, edges, s.unit);
-
-    std::vector<double> buffer(3 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-      buffer[3 * i] = s.x[i];
-      buffer[3 * i + 1] = s.y[i];
-      buffer[3 * i + 2] = s.z[i];
-    }
-    // No `unit` on position/value: MDAnalysis refuses to open a file whose position unit it does
-    // not know (mm, um); the length unit stays on box/edges/value and radius (docs/outputs.md).
-    write_time_series(trajectory.get(), "position", {n, 3}, buffer.data(), {});
-
-    buffer.resize(n);
-    for (std::size_t i = 0; i < n; ++i) buffer[i] = 0.5 * s.diameter[i];  // radius = d/2
-    write_dataset(trajectory.get(), "radius", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {n}, buffer.data(), s.unit);
-
-    const std::vector<std::uint8_t> all_active(s.active.empty() ? n : 0, 1);
-    write_dataset(trajectory.get(), "active", H5T_STD_U8LE, H5T_NATIVE_UINT8, {n},
-                  s.active.empty() ? all_active.data() : s.active.data());
-    const std::vector<std::int32_t> no_fraction(s.fraction.empty() ? n : 0, 0);
-    write_dataset(trajectory.get(), "fraction", H5T_STD_I32LE, H5T_NATIVE_INT32, {n},
-                  s.fraction.empty() ? no_fraction.data() : s.fraction.data());
-    // H5MD `id` element (0..N-1); the XDMF sidecar also uses it as the vertex connectivity.
-    if (use_int64_ids(n)) {
-      std::vector<std::int64_t> id(n);
-      std::iota(id.begin(), id.end(), std::int64_t{0});
-      write_dataset(trajectory.get(), "id", H5T_STD_I64LE, H5T_NATIVE_INT64, {n}, id.data());
-    } else {
-      std::vector<std::int32_t> id(n);
-      std::iota(id.begin(), id.end(), std::int32_t{0});
-      write_dataset(trajectory.get(), "id", H5T_STD_I32LE, H5T_NATIVE_INT32, {n}, id.data());
-    }
-  }
+  write_particles(file.get(), s);
   {
     auto parameters = make_group(file.get(), "parameters");
     auto text = string_type();
