@@ -17,3 +17,4 @@ doctest_discover_tests(resos_tests PROPERTIES TIMEOUT 600)
 # plot/result_plot.py on the JSON of small real runs (docs/optimise.md, "Diagrams"); needs python3-matplotlib.
 add_test(NAME result_plot COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_result_plot.py $<TARGET_FILE:resos> ${PROJECT_SOURCE_DIR})
 set_tests_properties(result_plot PROPERTIES TIMEOUT 600)
+add_subdirectory(python)  # the Python-tool tests (MDAnalysis, ParaView, resos plot), where the tools are installed
