@@ -7,19 +7,19 @@ packages=(
   doctest-dev hdf5-tools python3-h5py python3-numpy
   libopenmpi-dev openmpi-bin
 )
-# The diagrams (resos optimise --plot, plot/result_plot.py) and their ctest: matplotlib for
-# /usr/bin/python3.
+# The diagrams (resos plot, resos optimise --plot: the scripts of plot/) and their ctests:
+# matplotlib for /usr/bin/python3.
 packages+=(python3-matplotlib)
 # The fuzz targets (cmake -DRESOS_FUZZ=ON, scripts/test.sh): clang-14 with libFuzzer and the
 # sanitizer runtimes.
 if [ "${RESOS_SKIP_FUZZ:-0}" != 1 ]; then
   packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev)
 fi
-# The tests that read snapshots with the tools users have (MDAnalysis, ParaView under xvfb-run)
-# and draw them (resos plot: matplotlib): scripts/test.sh sets RESOS_TEST_TOOLS=1; the default
-# build and scripts/quickstart.sh do not need them (tests/python/CMakeLists.txt skips what is missing).
+# The tests that read snapshots with the tools users have (MDAnalysis, ParaView under xvfb-run):
+# scripts/test.sh sets RESOS_TEST_TOOLS=1; the default build and scripts/quickstart.sh do not need
+# them (tests/python/CMakeLists.txt skips what is missing).
 if [ "${RESOS_TEST_TOOLS:-0}" = 1 ]; then
-  packages+=(python3-matplotlib python3-mdanalysis python3-paraview paraview xvfb xauth)
+  packages+=(python3-mdanalysis python3-paraview paraview xvfb xauth)
 fi
 # Opt-in: the GPU build (cmake -DRESOS_OFFLOAD=ON, docs/gpu.md). The default build never needs it.
 if [ "${RESOS_OFFLOAD:-0}" = 1 ]; then

@@ -132,7 +132,7 @@ EstimateHooks kept_in(EstimateHooks h, const io::ResumeStore& store) {
 }
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("resos_test_estimate_" + name);
+  const fs::path dir = fs::temp_directory_path() / ("resos_test_estimate_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(dir);
   return dir;
 }
