@@ -42,22 +42,10 @@ std::string list(const std::vector<double>& values) {
   return out + "]";
 }
 
-const char* law_name(PsdLaw law) {
-  switch (law) {
-    case PsdLaw::discrete: return "discrete";
-    case PsdLaw::sieve: return "sieve";
-    case PsdLaw::rrsb: return "rrsb";
-    case PsdLaw::lognormal: return "lognormal";
-    case PsdLaw::andreasen: return "andreasen";
-    case PsdLaw::funk_dinger: return "funk_dinger";
-  }
-  return "discrete";
-}
-
 // The keys of one PSD form, in the reader's names.
 std::string psd_keys(const PsdSpec& p) {
   std::ostringstream s;
-  s << "type = " << quoted(law_name(p.law)) << ", basis = " << quoted(to_string(p.basis));
+  s << "type = " << quoted(to_string(p.law)) << ", basis = " << quoted(to_string(p.basis));
   switch (p.law) {
     case PsdLaw::discrete:
       s << ", diameters = " << list(p.diameters) << ", shares = " << list(p.shares);

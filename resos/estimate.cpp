@@ -273,12 +273,9 @@ kernels::PackingOptions FractionRunner::packing_options(const FractionOutcome& o
   return k;
 }
 
-// A fresh packing: the engine's results, kept in the store and handed to the snapshot writer.
-void FractionRunner::pack(FractionOutcome& o, const FractionTask& task, const FractionSample& sample) const {
-  const auto start = clock_type::now();
-  const kernels::Packing packing = packer_(sample.diameter, packing_options(o, task));
-  o.seconds = seconds_since(start);
-  o.status = packing.reached_target && o.target_density > 0 ? FractionStatus::aborted : FractionStatus::packed;
+// The engine's results of one packing in its outcome: aborted when it reached a target it was given.
+void record_packing(FractionOutcome& o, const kernels::Packing& packing, double target_density) {
+  o.status = packing.reached_target && target_density > 0 ? FractionStatus::aborted : FractionStatus::packed;
   o.box_length = packing.box_length;
   o.container_volume = packing.box_length * packing.box_length * packing.box_length;  // C(z) = L³
   o.packing_density = packing.packing_density;
@@ -287,6 +284,14 @@ void FractionRunner::pack(FractionOutcome& o, const FractionTask& task, const Fr
   o.annealed = packing.annealed;
   o.device = packing.device;
   o.warnings = packing.warnings;
+}
+
+// A fresh packing: the engine's results, kept in the store and handed to the snapshot writer.
+void FractionRunner::pack(FractionOutcome& o, const FractionTask& task, const FractionSample& sample) const {
+  const auto start = clock_type::now();
+  const kernels::Packing packing = packer_(sample.diameter, packing_options(o, task));
+  o.seconds = seconds_since(start);
+  record_packing(o, packing, o.target_density);
   if (hooks_.store) hooks_.store->save(o);
   if (hooks_.on_packing) {
     const std::lock_guard lock(hook_mutex_);  // snapshot writers (HDF5) are not thread-safe

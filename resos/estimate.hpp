@@ -267,6 +267,10 @@ EstimateResult estimate(const NumberDistribution& psd, const Setup& setup, const
 // The summary of finished repetitions (counts, mean ± standard error, per-fraction statistics,
 // time saved) and the notes on the skip bound and the boundary windows.
 void summarise(EstimateResult& result);
+
+// Copies the engine's results of a packing into its outcome (status aborted when it reached
+// target_density > 0, else packed; C(z) = L³): for run_fraction and the task farm's ranks.
+void record_packing(FractionOutcome& o, const kernels::Packing& packing, double target_density);
 std::vector<std::string> estimate_notes(const EstimateResult& result);
 
 }  // namespace resos

@@ -332,15 +332,7 @@ FarmPacking pack_farm_job(const NumberDistribution& psd, const Setup& setup, con
     const kernels::Packing packing = packer(sample.diameter, k);
     FractionOutcome& o = out.outcome;
     o.seconds = elapsed();
-    o.status = packing.reached_target && job.target_density > 0 ? FractionStatus::aborted : FractionStatus::packed;
-    o.box_length = packing.box_length;
-    o.container_volume = packing.box_length * packing.box_length * packing.box_length;  // C(z) = L³
-    o.packing_density = packing.packing_density;
-    o.max_relative_overlap = packing.max_relative_overlap;
-    o.steps = packing.steps;
-    o.annealed = packing.annealed;
-    o.device = packing.device;
-    o.warnings = packing.warnings;
+    record_packing(o, packing, job.target_density);
     out.peak_density = packing.peak_density;
   } catch (const Abandoned&) {
     out.abandoned = true, out.outcome.seconds = elapsed();
