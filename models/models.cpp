@@ -205,10 +205,11 @@ std::vector<ModelClass> model_classes(const std::vector<SizeClass>& classes) {
   return out;
 }
 
-ModelResults evaluate_models(const std::vector<ModelClass>& input, const ModelOptions& options) {
-  const double K = options.compaction_index;
-  if (std::isnan(K) || !(K > 0.0)) bad("compaction index K = " + str(K) + " must be positive (or inf)");
+namespace {
 
+// The classes the models use: checked (diameter, volume fraction, eigen-density), those with a
+// positive volume fraction, coarsest first.
+std::vector<ModelClass> checked_classes(const std::vector<ModelClass>& input) {
   std::vector<ModelClass> cls;
   for (const ModelClass& c : input) {
     if (!(std::isfinite(c.diameter) && c.diameter > 0.0)) bad(class_name(c) + ": diameter must be positive and finite");
@@ -222,6 +223,34 @@ ModelResults evaluate_models(const std::vector<ModelClass>& input, const ModelOp
   }
   if (cls.empty()) bad("the models need at least one class with a positive volume fraction");
   std::sort(cls.begin(), cls.end(), coarser);
+  return cls;
+}
+
+// Toufar for many classes: successive binary combination. The composite so far is one material:
+// its Toufar density φ_C, volume y_C and characteristic diameter exp(Σ y ln d / Σ y).
+double toufar_successive(const Eigen::VectorXd& d, const Eigen::VectorXd& y, const Eigen::VectorXd& phi, bool fine_first,
+                         bool modified) {
+  const Eigen::Index n = d.size();
+  const Eigen::Index first = fine_first ? n - 1 : 0, step = fine_first ? -1 : 1;
+  double phi_c = phi(first), y_c = y(first), log_d = y(first) * std::log(d(first));
+  for (Eigen::Index k = first + step; k >= 0 && k < n; k += step) {
+    const double d_c = std::exp(log_d / y_c), y_total = y_c + y(k);
+    if (fine_first)  // composite = fine material, class k = coarse
+      phi_c = toufar_binary(phi_c, phi(k), y_c / y_total, std::min(d_c, d(k)), d(k), modified);
+    else  // composite = coarse skeleton, class k = fine
+      phi_c = toufar_binary(phi(k), phi_c, y(k) / y_total, d(k), std::max(d_c, d(k)), modified);
+    y_c = y_total;
+    log_d += y(k) * std::log(d(k));
+  }
+  return phi_c;
+}
+
+}  // namespace
+
+ModelResults evaluate_models(const std::vector<ModelClass>& input, const ModelOptions& options) {
+  const double K = options.compaction_index;
+  if (std::isnan(K) || !(K > 0.0)) bad("compaction index K = " + str(K) + " must be positive (or inf)");
+  const std::vector<ModelClass> cls = checked_classes(input);
 
   const Eigen::Index n = static_cast<Eigen::Index>(cls.size());
   Eigen::VectorXd d(n), y(n), phi(n);
@@ -260,24 +289,10 @@ ModelResults evaluate_models(const std::vector<ModelClass>& input, const ModelOp
       gv(cpm_gamma.data(), cpm_gamma.data() + n);
   r.cpm = cpm_packing_density(yv, bv, gv, K);
 
-  // Toufar, many classes: successive binary combination (ModelOptions::toufar_order). The
-  // composite so far is one material: its Toufar density φ_C, volume y_C and characteristic
-  // diameter exp(Σ y ln d / Σ y).
+  // Toufar in the order of ModelOptions::toufar_order.
   const bool fine_first = options.toufar_order == ModelOptions::ToufarOrder::fine_to_coarse;
-  for (const bool modified : {false, true}) {
-    const Eigen::Index first = fine_first ? n - 1 : 0, step = fine_first ? -1 : 1;
-    double phi_c = phi(first), y_c = y(first), log_d = y(first) * std::log(d(first));
-    for (Eigen::Index k = first + step; k >= 0 && k < n; k += step) {
-      const double d_c = std::exp(log_d / y_c), y_total = y_c + y(k);
-      if (fine_first)  // composite = fine material, class k = coarse
-        phi_c = toufar_binary(phi_c, phi(k), y_c / y_total, std::min(d_c, d(k)), d(k), modified);
-      else  // composite = coarse skeleton, class k = fine
-        phi_c = toufar_binary(phi(k), phi_c, y(k) / y_total, d(k), std::max(d_c, d(k)), modified);
-      y_c = y_total;
-      log_d += y(k) * std::log(d(k));
-    }
-    (modified ? r.toufar_modified : r.toufar) = phi_c;
-  }
+  r.toufar = toufar_successive(d, y, phi, fine_first, false);
+  r.toufar_modified = toufar_successive(d, y, phi, fine_first, true);
   r.toufar_order = fine_first ? "fine_to_coarse" : "coarse_to_fine";
 
   r.classes.resize(cls.size());
