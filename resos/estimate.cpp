@@ -244,16 +244,7 @@ void FractionRunner::resume(FractionOutcome& o, const FractionOutcome& kept) con
   if (kept.active != o.active || kept.v_active != o.v_active || kept.v_boundary != o.v_boundary || kept.target_density != o.target_density)
     throw std::runtime_error("--resume: " + hooks_.store->where(o.repetition, o.fraction) +
                              " was computed from another sample or skip threshold; refusing to mix results (remove the directory to start over)");
-  o.status = kept.status;
-  o.container_volume = kept.container_volume;
-  o.box_length = kept.box_length;
-  o.packing_density = kept.packing_density;
-  o.max_relative_overlap = kept.max_relative_overlap;
-  o.seconds = kept.seconds;
-  o.steps = kept.steps;
-  o.annealed = kept.annealed;
-  o.device = kept.device;
-  o.warnings = kept.warnings;
+  copy_packing_results(o, kept);
   o.resumed = true;
 }
 
@@ -271,6 +262,19 @@ kernels::PackingOptions FractionRunner::packing_options(const FractionOutcome& o
       emit(e);
     };
   return k;
+}
+
+void copy_packing_results(FractionOutcome& o, const FractionOutcome& from) {
+  o.status = from.status;
+  o.container_volume = from.container_volume;
+  o.box_length = from.box_length;
+  o.packing_density = from.packing_density;
+  o.max_relative_overlap = from.max_relative_overlap;
+  o.seconds = from.seconds;
+  o.steps = from.steps;
+  o.annealed = from.annealed;
+  o.device = from.device;
+  o.warnings = from.warnings;
 }
 
 // The engine's results of one packing in its outcome: aborted when it reached a target it was given.

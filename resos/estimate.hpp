@@ -271,6 +271,9 @@ void summarise(EstimateResult& result);
 // Copies the engine's results of a packing into its outcome (status aborted when it reached
 // target_density > 0, else packed; C(z) = L³): for run_fraction and the task farm's ranks.
 void record_packing(FractionOutcome& o, const kernels::Packing& packing, double target_density);
+// Copies a packing's results (status, C(z), L, φ, overlap, time, steps, device, warnings) from
+// another outcome of the same fraction: a kept one when resuming, a rank's in the task farm.
+void copy_packing_results(FractionOutcome& o, const FractionOutcome& from);
 std::vector<std::string> estimate_notes(const EstimateResult& result);
 
 }  // namespace resos

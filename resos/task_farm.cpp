@@ -274,11 +274,7 @@ ChainState EstimateFarm::apply(int repetition, int position, const ChainState& b
   const FractionTask t = task(repetition, position, before);
   FractionOutcome o = runner_.run_fraction(t, terms(repetition, position), [&](FractionOutcome& fresh) {
     if (!packing) throw std::logic_error("task farm: fraction " + std::to_string(fresh.fraction) + " applied without its packing");
-    const FractionOutcome& p = packing->outcome;
-    fresh.status = p.status;
-    fresh.container_volume = p.container_volume, fresh.box_length = p.box_length, fresh.packing_density = p.packing_density;
-    fresh.max_relative_overlap = p.max_relative_overlap, fresh.seconds = p.seconds, fresh.steps = p.steps;
-    fresh.annealed = p.annealed, fresh.device = p.device, fresh.warnings = p.warnings;
+    copy_packing_results(fresh, packing->outcome);
   });
   ChainState after{o.container, before.volume_before + o.volume, before.skip_bound};
   if (o.status == FractionStatus::packed && o.local_density > 0.0) after.skip_bound = std::min(after.skip_bound, o.local_density);
