@@ -154,6 +154,15 @@ def contour(points, total):
     return tri, z
 
 
+def side_ticks(ax, h, total):
+    """Share ticks every 20 % along each side: member 1 on the base, 2 on the right, 0 on the left."""
+    for k in range(0, 11, 2):
+        t, pct = k / 10, f"{k * total / 10:g}"
+        ax.text(t, -0.015, pct, ha="center", va="top", fontsize=6, color="dimgrey")
+        ax.text(1 - t / 2 + 0.015, t * h, pct, ha="left", va="center", fontsize=6, color="dimgrey")
+        ax.text((1 - t) / 2 - 0.015, (1 - t) * h, pct, ha="right", va="center", fontsize=6, color="dimgrey")
+
+
 def draw_ternary(result, out):
     members = [m["name"] for m in need(result, "members")]
     total = need(result, "total")
@@ -166,17 +175,21 @@ def draw_ternary(result, out):
         ax.plot([t / 2, 1 - t / 2], [t * h, t * h], color="grey", lw=0.3)
         ax.plot([t, t / 2], [0, t * h], color="grey", lw=0.3)
         ax.plot([t, (1 + t) / 2], [0, (1 - t) * h], color="grey", lw=0.3)
+    side_ticks(ax, h, total)
     cpm = contour(result["surrogate"].get("points", []), total)
     if cpm:
         cs = ax.tricontour(*cpm, levels=10, colors="tab:blue", linewidths=0.8)
         ax.clabel(cs, fontsize=6, fmt="%.3f")
+        ax.plot([], [], color="tab:blue", lw=0.8, label="CPM (K = inf) contours")
     surf = contour((result.get("surface") or {}).get("points", []), total)
     if surf:
         cf = ax.tricontourf(*surf, levels=12, cmap="Reds", alpha=0.6)
-        fig.colorbar(cf, ax=ax, shrink=0.6, label="RESOS response surface (packing density)")
+        fig.colorbar(cf, ax=ax, shrink=0.6, pad=0.02, label="RESOS response surface (packing density)")
     xy = [ternary_xy(s, total) for s in shares]
     sc = ax.scatter([x for x, _ in xy], [y for _, y in xy], c=dens, cmap="viridis", edgecolors="black", zorder=3, gid="resos_points")
-    fig.colorbar(sc, ax=ax, shrink=0.6, label="RESOS packing density (evaluations)")
+    for k, (x, y) in enumerate(xy):  # evaluation numbers, as in the report's table
+        ax.annotate(str(k + 1), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=6)
+    fig.colorbar(sc, ax=ax, shrink=0.6, pad=0.02, label="RESOS packing density (evaluations)")
     opt = result.get("optimum")
     if opt:
         x, y = ternary_xy(opt["shares"], total)
@@ -187,8 +200,8 @@ def draw_ternary(result, out):
     ax.text(-0.03, -0.04, f"{members[0]} 100 %", ha="right", va="top", fontsize=9)
     ax.text(1.03, -0.04, f"{members[1]} 100 %", ha="left", va="top", fontsize=9)
     ax.text(0.5, h + 0.03, f"{members[2]} 100 %", ha="center", va="bottom", fontsize=9)
-    ax.set_xlim(-0.25, 1.25)
-    ax.set_ylim(-0.12, h + 0.1)
+    ax.set_xlim(-0.12, 1.12)
+    ax.set_ylim(-0.1, h + 0.08)
     ax.set_aspect("equal")
     ax.axis("off")
     ax.set_title(f"{result.get('mixture', {}).get('name', '')}\npacking density (shares of {total:g} %)", fontsize=10)
