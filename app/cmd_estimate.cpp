@@ -2,9 +2,7 @@
 // fractions and the RESOS estimate of the packing density, with its report, JSON, snapshots and
 // resume directory.
 #include <algorithm>
-#include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -23,6 +21,7 @@
 
 #include "app/commands.hpp"
 #include "app/engine_flags.hpp"
+#include "app/interrupt.hpp"
 #include "app/number_format.hpp"
 #include "app/option_checks.hpp"
 #include "app/progress_line.hpp"
@@ -47,47 +46,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
-
-// Ctrl-C (SIGINT) or SIGTERM during an estimate: the first raises this flag, which the estimate
-// polls (it stops at the next progress report and the finished packings stay in the resume
-// directory); a second one ends the process at once.
-std::atomic<bool> interrupt_requested{false};
-std::atomic<int> interrupt_signal{0};
-constexpr int interrupt_signals[2] = {SIGINT, SIGTERM};
-std::atomic<bool> interrupt_handled[2];  // on_interrupt is installed for interrupt_signals[k]
-static_assert(std::atomic<bool>::is_always_lock_free && std::atomic<int>::is_always_lock_free, "used in a signal handler");
-
-extern "C" void on_interrupt(int signal_number) {
-  interrupt_signal.store(signal_number);
-  interrupt_requested.store(true);
-  for (std::size_t k = 0; k < 2; ++k)  // the next one ends the process; ignored ones stay ignored
-    if (interrupt_handled[k].load()) std::signal(interrupt_signals[k], SIG_DFL);
-}
-
-// on_interrupt for SIGINT and SIGTERM while an estimate runs, the previous handlers afterwards.
-// A signal the caller ignores stays ignored (a shell ignores SIGINT in background jobs).
-class InterruptHandler {
- public:
-  InterruptHandler() {
-    interrupt_requested.store(false);
-    for (std::size_t k = 0; k < 2; ++k) {
-      previous_[k] = std::signal(interrupt_signals[k], on_interrupt);
-      if (previous_[k] == SIG_IGN) std::signal(interrupt_signals[k], SIG_IGN);
-      interrupt_handled[k].store(previous_[k] != SIG_IGN);
-    }
-  }
-  ~InterruptHandler() {
-    for (std::size_t k = 0; k < 2; ++k) {
-      interrupt_handled[k].store(false);
-      std::signal(interrupt_signals[k], previous_[k]);
-    }
-  }
-  InterruptHandler(const InterruptHandler&) = delete;
-  InterruptHandler& operator=(const InterruptHandler&) = delete;
-
- private:
-  void (*previous_[2])(int) = {SIG_DFL, SIG_DFL};
-};
 
 struct SetupArgs {
   std::string mixture;
@@ -424,7 +382,7 @@ EstimateResult run_interruptible(const NumberDistribution& psd, const Setup& set
     return run(psd, setup, o, hooks);
   } catch (const EstimateInterrupted&) {
     line.clear();
-    const int status = 128 + interrupt_signal.load();  // as a shell reports a process ended by that signal
+    const int status = interrupt_exit_status();
     if (place.dir.empty()) throw Interrupted("interrupted: nothing was kept (--no-resume)", status);
     throw Interrupted("interrupted: " + std::to_string(io::resume_record_count(place.dir)) + " finished packing(s) are kept in " +
                           place.dir.string() + "; run the same command again to resume from them",
@@ -595,7 +553,7 @@ void run_estimate_mpi(const EstimateArgs& a) {
   o.packing.threads = run.threads;
   const InterruptHandler on_signal;
   farm::serve_packings(run.psd, run.setup, o);
-  if (interrupt_requested.load()) throw Interrupted("rank " + std::to_string(mpi.rank()) + " interrupted", 128 + interrupt_signal.load());
+  if (interrupt_requested.load()) throw Interrupted("rank " + std::to_string(mpi.rank()) + " interrupted", interrupt_exit_status());
 }
 #endif
 
