@@ -62,9 +62,17 @@ json to_json(const optimise::SearchResult& r, const optimise::ShareSpace& space,
     surface = {{"coefficients", r.surface->coefficients}, {"residual", r.surface->residual}, {"points", points_json(r.surface_grid)}};
   json out = space_json(space, mixture);
   out["lattice_steps"] = r.steps;
+  out["method"] = optimise::to_string(r.method);
   out["surrogate"] = surrogate;
   out["evaluations"] = evaluations;
   out["surface"] = surface;
+  out["gaussian_process"] = nullptr;
+  if (r.process)
+    out["gaussian_process"] = {{"kernel", "matern52"},
+                               {"length_scale", r.process->length_scale},
+                               {"signal_sd", std::sqrt(r.process->signal_variance)},
+                               {"prior_mean", r.process->prior_mean},
+                               {"points", points_json(r.surface_grid)}};
   out["optimum"] = r.evaluations.empty() ? json(nullptr) : optimum_json(r, space, mixture);
   out["stopped"] = r.stopped;
   return out;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 
 namespace resos::optimise {
 namespace {
@@ -47,6 +48,43 @@ std::optional<Shares> surface_proposal(const ResponseSurface& surface, const std
   return best;
 }
 
+// The process fitted to every evaluation, its nuggets from their standard errors (1e-3 where
+// none is known, R = 1).
+std::optional<GaussianProcess> fit_process(const std::vector<Evaluation>& done, double total) {
+  std::vector<double> se;
+  for (const Evaluation& e : done) se.push_back(e.standard_error);
+  const std::vector<double> nugget = nuggets(se, 1e-3);
+  std::vector<Observation> obs;
+  for (std::size_t k = 0; k < done.size(); ++k) obs.push_back({done[k].shares, done[k].density, nugget[k]});
+  return fit_gaussian_process(obs, total);
+}
+
+// The lattice point not yet evaluated of highest expected improvement over the best posterior
+// mean at an evaluation; none once that is below a tenth of the evaluations' typical standard
+// error (what is left to gain is below what RESOS's noise resolves).
+std::optional<Shares> improvement_proposal(const GaussianProcess& gp, const std::vector<Shares>& grid, const std::vector<Evaluation>& done, double unit) {
+  double incumbent = -std::numeric_limits<double>::infinity();
+  std::vector<double> se;
+  for (const Evaluation& e : done) incumbent = std::max(incumbent, gp(e.shares).mean), se.push_back(e.standard_error);
+  std::vector<double> nugget = nuggets(se, 1e-3);
+  std::nth_element(nugget.begin(), nugget.begin() + static_cast<std::ptrdiff_t>(nugget.size() / 2), nugget.end());
+  const double floor = 0.1 * std::sqrt(nugget[nugget.size() / 2]);
+  std::optional<Shares> best;
+  double gain = floor;
+  for (const Shares& s : grid)
+    if (const double ei = expected_improvement(gp(s), incumbent); ei > gain && !evaluated(done, s, unit)) gain = ei, best = s;
+  return best;
+}
+
+// Every lattice point inside the box of `points` (no extrapolation).
+bool inside_box(const Shares& s, const std::vector<SurfacePoint>& points) {
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    auto [lo, hi] = std::minmax_element(points.begin(), points.end(), [k](const SurfacePoint& a, const SurfacePoint& b) { return a.shares[k] < b.shares[k]; });
+    if (s[k] < lo->shares[k] - 1e-9 || s[k] > hi->shares[k] + 1e-9) return false;
+  }
+  return true;
+}
+
 class Searcher {
  public:
   Searcher(const ShareSpace& space, const Surrogate& surrogate, const Evaluate& evaluate, const SearchOptions& options, SearchResult& result)
@@ -66,7 +104,7 @@ class Searcher {
       if (options_.budget_seconds > 0 && elapsed_() >= options_.budget_seconds) return stop("budget");
       std::optional<Shares> next = from_queue();
       if (!next && options_.grid_steps > 0) return stop("grid");
-      if (!next) next = propose();
+      if (!next) next = options_.method == Method::bayes ? propose_by_improvement() : propose();
       if (!next) return stop("converged");
       Evaluation e = evaluate_(*next);
       e.shares = *next;
@@ -112,6 +150,13 @@ class Searcher {
   }
 
   const ShareSpace& space_;
+  std::optional<Shares> propose_by_improvement() {
+    const auto gp = fit_process(result_.evaluations, space_.total);
+    if (!gp) return std::nullopt;
+    stage_ = "bayes";
+    return improvement_proposal(*gp, grid_, result_.evaluations, unit_);
+  }
+
   const Surrogate& surrogate_;
   const Evaluate& evaluate_;
   const SearchOptions& options_;
@@ -157,6 +202,7 @@ std::vector<Shares> first_design(const ShareSpace& space, const Shares& centre, 
 SearchResult search(const ShareSpace& space, const Surrogate& surrogate, const Evaluate& evaluate, const SearchOptions& options) {
   SearchResult result;
   result.steps = options.steps > 0 ? options.steps : lattice_steps(space);
+  result.method = options.method;
   result.surrogate = scan_surrogate(space, surrogate, result.steps);
   if (result.surrogate.points.empty()) throw std::invalid_argument("--bounds: no point of the share lattice lies within the bounds");
   Searcher(space, surrogate, evaluate, options, result).run();
@@ -164,29 +210,54 @@ SearchResult search(const ShareSpace& space, const Surrogate& surrogate, const E
   return result;
 }
 
+namespace {
+
+// The surface fitted to the evaluations nearest the best one, on the lattice points inside their box.
+std::vector<SurfacePoint> surface_region(SearchResult& result, const ShareSpace& space) {
+  const std::vector<SurfacePoint> near = local_points(result.evaluations, space.dimension());
+  result.surface = fit_surface(near, space.total);
+  std::vector<SurfacePoint> region;
+  if (result.surface)
+    for (const Shares& s : lattice(space, result.steps))
+      if (inside_box(s, near)) region.push_back({s, (*result.surface)(s)});
+  return region;
+}
+
+// The process's mean, fitted to every evaluation, on the lattice points inside their box.
+std::vector<SurfacePoint> process_region(SearchResult& result, const ShareSpace& space) {
+  result.process = fit_process(result.evaluations, space.total);
+  std::vector<SurfacePoint> done, region;
+  for (const Evaluation& e : result.evaluations) done.push_back({e.shares, e.density});
+  if (result.process)
+    for (const Shares& s : lattice(space, result.steps))
+      if (inside_box(s, done)) region.push_back({s, (*result.process)(s).mean});
+  return region;
+}
+
+}  // namespace
+
+const char* to_string(Method method) { return method == Method::bayes ? "bayes" : "surface"; }
+
+Method parse_method(const std::string& name) {
+  if (name == "surface") return Method::surface;
+  if (name == "bayes") return Method::bayes;
+  throw std::invalid_argument("--method " + name + ": give surface or bayes");
+}
+
 void conclude(SearchResult& result, const ShareSpace& space, const Surrogate& surrogate) {
   if (result.evaluations.empty()) return;
   const Evaluation& best = result.evaluations[best_index(result.evaluations)];
-  const std::vector<SurfacePoint> near = local_points(result.evaluations, space.dimension());
-  result.surface = fit_surface(near, space.total);
+  std::vector<SurfacePoint> region = result.method == Method::bayes ? process_region(result, space) : surface_region(result, space);
   result.optimum = best.shares, result.density = best.density, result.from_surface = false;
-  std::vector<SurfacePoint> region;  // the lattice points inside the box of the points fitted
-  if (result.surface) {
-    for (const Shares& s : lattice(space, result.steps)) {
-      bool inside = true;
-      for (std::size_t k = 0; k < s.size() && inside; ++k) {
-        auto [lo, hi] = std::minmax_element(near.begin(), near.end(), [k](const SurfacePoint& a, const SurfacePoint& b) { return a.shares[k] < b.shares[k]; });
-        inside = s[k] >= lo->shares[k] - 1e-9 && s[k] <= hi->shares[k] + 1e-9;
-      }
-      if (inside) region.push_back({s, (*result.surface)(s)});
-    }
-    for (const SurfacePoint& p : region)
-      if (!result.from_surface || p.density > result.density) result.optimum = p.shares, result.density = p.density, result.from_surface = true;
-  }
-  result.standard_error = std::isfinite(best.standard_error) ? best.standard_error : result.surface ? result.surface->residual : 0.0;
+  for (const SurfacePoint& p : region)
+    if (!result.from_surface || p.density > result.density) result.optimum = p.shares, result.density = p.density, result.from_surface = true;
+  result.standard_error = std::isfinite(best.standard_error) ? best.standard_error
+                          : result.surface                  ? result.surface->residual
+                          : result.process                  ? std::sqrt((*result.process)(result.optimum).variance)
+                                                            : 0.0;
+  result.surface_grid = region;
   if (!result.from_surface)
     for (const Evaluation& e : result.evaluations) region.push_back({e.shares, e.density});
-  result.surface_grid = result.from_surface ? region : std::vector<SurfacePoint>{};
   result.range.assign(space.members.size(), ShareRange{std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()});
   for (const SurfacePoint& p : region)
     if (p.density >= result.density - result.standard_error - 1e-12)

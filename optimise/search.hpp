@@ -4,13 +4,16 @@
 // then a quadratic response surface, fitted to the evaluations nearest the best one, proposes the
 // next candidate within a trust region, which halves when the proposal is already evaluated. The
 // search stops when the region would fall below a quarter of the first spread (or the lattice
-// step), after K evaluations, or when the time budget is spent. Evaluations and the surrogate are plain functions, so tests use fakes.
+// step), after K evaluations, or when the time budget is spent. With Method::bayes a Gaussian
+// process fitted to all the evaluations proposes instead, by expected improvement. Evaluations and
+// the surrogate are plain functions, so tests use fakes.
 #include <functional>
 #include <limits>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "optimise/gaussian_process.hpp"
 #include "optimise/response_surface.hpp"
 #include "optimise/share_space.hpp"
 
@@ -27,8 +30,14 @@ struct Evaluation {
   double seconds = 0;                     // the estimate's wall time (as recorded when resumed)
   bool resumed = false;                   // read back from the resume directory
   std::string key;                        // the estimate's fingerprint: names its record
-  std::string stage;                      // design | surface | refine | grid
+  std::string stage;                      // design | surface | refine | bayes | grid
 };
+
+// How the candidates after the first design are proposed and the optimum concluded: the local
+// quadratic with its trust region, or a Gaussian process with expected improvement.
+enum class Method { surface, bayes };
+const char* to_string(Method method);
+Method parse_method(const std::string& name);  // "surface" | "bayes"; else std::invalid_argument naming --method
 
 using Evaluate = std::function<Evaluation(const Shares&)>;  // fills density … key
 using Surrogate = std::function<double(const Shares&)>;
@@ -39,6 +48,7 @@ struct SearchOptions {
   double spread = 10;                     // percent: the first design's distance from CPM's optimum
   int steps = 0;                          // lattice steps of the space (0: lattice_steps)
   int grid_steps = 0;                     // > 0: evaluate the lattice of total/grid_steps instead
+  Method method = Method::surface;
   std::function<double()> elapsed;        // seconds since the start (empty: a steady clock)
   std::function<void(const Evaluation&, int index)> on_evaluation;  // after each one
 };
@@ -56,13 +66,15 @@ struct ShareRange {
 
 struct SearchResult {
   SurrogateScan surrogate;
+  Method method = Method::surface;
   std::vector<Evaluation> evaluations;    // in the order evaluated
   std::optional<ResponseSurface> surface; // fitted to the evaluations nearest the best
-  std::vector<SurfacePoint> surface_grid; // the surface on the lattice points it covers
+  std::optional<GaussianProcess> process; // Method::bayes: fitted to every evaluation
+  std::vector<SurfacePoint> surface_grid; // the surface (or the process's mean) on the lattice points it covers
   Shares optimum;
   double density = 0;                     // RESOS at the optimum (the surface's value, or the best estimate)
   double standard_error = no_value;       // of the best evaluation (else the surface's residual)
-  bool from_surface = false;
+  bool from_surface = false;              // the optimum is the surface's (or the process's) maximum
   std::vector<ShareRange> range;          // per member: the shares whose density lies within one
                                           // standard error of the optimum's
   double cpm_at_optimum = no_value;

@@ -98,6 +98,14 @@ def draw_estimate(result, out):
 
 # ---- an optimise result: binary curve, ternary diagram, or the evaluations in order ------------
 
+def model_of(result):
+    """The fitted model drawn over the evaluations: the response surface, or with --method bayes
+    the Gaussian process's mean; and its label."""
+    if result.get("gaussian_process"):
+        return result["gaussian_process"], "Gaussian-process mean"
+    return result.get("surface") or {}, "response surface"
+
+
 def evaluations(result):
     ev = need(result, "evaluations")
     return ev, [e["shares"] for e in ev], [e["density"] for e in ev], [e.get("standard_error") or 0.0 for e in ev]
@@ -111,10 +119,10 @@ def draw_binary(result, out):
     cpm = sorted((p["shares"][1], p["density"]) for p in result["surrogate"].get("points", []))
     if cpm:
         ax.plot([x for x, _ in cpm], [y for _, y in cpm], color="tab:blue", gid="cpm_curve", label="CPM (K = inf)")
-    surface = result.get("surface") or {}
+    surface, label = model_of(result)
     pts = sorted((p["shares"][1], p["density"]) for p in surface.get("points", []))
     if pts:
-        ax.plot([x for x, _ in pts], [y for _, y in pts], color="tab:red", ls="--", lw=1, gid="surface", label="response surface")
+        ax.plot([x for x, _ in pts], [y for _, y in pts], color="tab:red", ls="--", lw=1, gid="surface", label=label)
     bars = ax.errorbar([s[1] for s in shares], dens, yerr=errs, fmt="o", color="black", capsize=3, label="RESOS (± standard error)")
     bars.lines[0].set_gid("resos_points")
     opt = result.get("optimum")
@@ -170,10 +178,11 @@ def draw_ternary(result, out):
     if cpm:
         cs = ax.tricontour(*cpm, levels=10, colors="tab:blue", linewidths=0.8)
         ax.clabel(cs, fontsize=6, fmt="%.3f")
-    surf = contour((result.get("surface") or {}).get("points", []), total)
+    surface, label = model_of(result)
+    surf = contour(surface.get("points", []), total)
     if surf:
         cf = ax.tricontourf(*surf, levels=12, cmap="Reds", alpha=0.6)
-        fig.colorbar(cf, ax=ax, shrink=0.6, label="RESOS response surface (packing density)")
+        fig.colorbar(cf, ax=ax, shrink=0.6, label="RESOS " + label + " (packing density)")
     xy = [ternary_xy(s, total) for s in shares]
     sc = ax.scatter([x for x, _ in xy], [y for _, y in xy], c=dens, cmap="viridis", edgecolors="black", zorder=3, gid="resos_points")
     fig.colorbar(sc, ax=ax, shrink=0.6, label="RESOS packing density (evaluations)")

@@ -2,11 +2,15 @@
 // the response surface, and the search driven by fake evaluations with a known optimum.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
+#include <random>
 #include <stdexcept>
 #include <string>
 
 #include "io/mixture_file.hpp"
+#include "optimise/gaussian_process.hpp"
 #include "optimise/response_surface.hpp"
 #include "optimise/search.hpp"
 #include "optimise/share_space.hpp"
@@ -209,4 +213,79 @@ TEST_CASE("optimise: --grid evaluates the whole lattice and fits the surface nea
   CHECK(r.stopped == "grid");
   CHECK(r.from_surface);
   CHECK(distance(r.optimum, {20, 50}) <= 1 + 1e-9);
+}
+
+TEST_CASE("optimise: the Gaussian process reproduces its observations within the nugget, and is surest there") {
+  const Mixture m = three_components();
+  const ShareSpace space = make_share_space(m, {});
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  std::vector<Observation> obs;
+  for (const Shares& s : lattice(space, 4)) obs.push_back({s, bowl(s, {30, 50, 20}, 0.8) + noise(rng), 1e-6});
+  const auto gp = fit_gaussian_process(obs, space.total);
+  REQUIRE(gp);
+  for (const Observation& o : obs) {
+    const Posterior p = (*gp)(o.shares);
+    CHECK(std::abs(p.mean - o.density) <= 3e-3);  // three of the nugget's standard deviations
+    CHECK(p.variance <= o.noise_variance);        // an observation leaves at most its own noise
+    CHECK(p.variance < gp->signal_variance / 10);
+  }
+  const Shares between{37.5, 37.5, 25};  // halfway between lattice points: the process is less sure
+  CHECK((*gp)(between).variance > (*gp)(obs[1].shares).variance);
+  CHECK(std::abs((*gp)(between).mean - bowl(between, {30, 50, 20}, 0.8)) <= 5e-3);
+  // A tiny nugget makes the process pass through its points.
+  for (Observation& o : obs) o.noise_variance = 1e-12;
+  const auto exact = fit_gaussian_process(obs, space.total);
+  REQUIRE(exact);
+  for (const Observation& o : obs) CHECK((*exact)(o.shares).mean == doctest::Approx(o.density).epsilon(1e-5));
+  CHECK(expected_improvement({0.8, 0.0}, 0.7) == doctest::Approx(0.1));
+  CHECK(expected_improvement({0.7, 1e-4}, 0.7) == doctest::Approx(1e-2 / std::sqrt(2 * 3.14159265358979)).epsilon(1e-6));
+  const std::vector<double> n = nuggets({1e-3, 1e-4, std::nan("")}, 0.5);
+  CHECK(n[0] == doctest::Approx(1e-6));
+  CHECK(n[1] == doctest::Approx(std::pow(5.5e-4, 2) / 4));  // at least a quarter of the median's square
+  CHECK(n[2] == doctest::Approx(std::pow(5.5e-4, 2)));
+}
+
+namespace {
+
+// An estimate with Gaussian noise of `sd` from a fixed-seed generator, reported with SE = sd.
+Evaluate noisy_estimate(const std::function<double(const Shares&)>& truth, double sd, std::mt19937_64& rng) {
+  return [truth, sd, &rng](const Shares& s) {
+    Evaluation e;
+    e.density = truth(s) + std::normal_distribution<double>(0.0, sd)(rng);
+    e.standard_error = sd;
+    return e;
+  };
+}
+
+}  // namespace
+
+TEST_CASE("optimise: the bayes search finds the optimum of a noisy quadratic and of a kinked peak in a fixed budget") {
+  const Mixture m = three_components();
+  const ShareSpace space = make_share_space(m, {});
+  SearchOptions o;
+  o.method = Method::bayes;
+  o.evaluations = 16;
+  std::mt19937_64 rng(11);
+  const Shares truth{30, 50, 20};
+  const auto quadratic = [&](const Shares& s) { return bowl(s, truth, 0.8); };
+  const SearchResult r = search(space, [](const Shares& s) { return bowl(s, {40, 40, 20}, 0.75); }, noisy_estimate(quadratic, 2e-4, rng), o);
+  CHECK(r.method == Method::bayes);
+  CHECK(r.process);
+  CHECK(r.evaluations.back().stage == "bayes");
+  CHECK(distance(r.optimum, truth) <= 4 + 1e-9);
+  CHECK(r.density == doctest::Approx(0.8).epsilon(1e-3));
+  for (std::size_t k = 0; k < 3; ++k) CHECK((r.range[k].lo <= truth[k] && r.range[k].hi >= truth[k]));
+
+  ShareSpaceRequest req;
+  req.vary = {"fine", "coarse"};
+  req.fixed = true;  // fine + coarse = 70; the kink at coarse 45
+  const ShareSpace pair = make_share_space(m, req);
+  const auto kinked = [](const Shares& s) { return 0.78 - 0.0011 * std::max(0.0, 45 - s[1]) - 0.0028 * std::max(0.0, s[1] - 45); };
+  o.evaluations = 11;
+  const SearchResult k = search(pair, [](const Shares& s) { return bowl(s, {30, 40}, 0.8); }, noisy_estimate(kinked, 5e-4, rng), o);
+  CHECK(std::abs(k.optimum[1] - 45) <= 2 + 1e-9);
+  CHECK(k.range[1].lo <= 45);
+  CHECK(k.range[1].hi >= 45);
+  CHECK_THROWS_WITH_AS(parse_method("kriging"), doctest::Contains("--method kriging"), std::invalid_argument);
 }
