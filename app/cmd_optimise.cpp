@@ -19,6 +19,7 @@
 
 #include "app/commands.hpp"
 #include "app/engine_flags.hpp"
+#include "app/interrupt.hpp"
 #include "app/number_format.hpp"
 #include "app/option_checks.hpp"
 #include "app/python_tool.hpp"
@@ -58,6 +59,7 @@ struct OptimiseArgs {
   int evaluations = 0;
   double spread = 10;
   double grid = 0;
+  std::string method;  // empty: surface for two members, bayes for more (bench/README.md)
   std::string eigen = "simulate";
   int eigen_n = 10000;
   std::string json_file, plot, out, resume;
@@ -98,6 +100,7 @@ EstimateOptions estimate_options(const OptimiseArgs& a, int threads) {
   if (jobs > threads) throw std::invalid_argument("--jobs " + std::to_string(a.jobs) + ": more packings side by side than threads (" + std::to_string(threads) + ")");
   if (jobs > 1) o.jobs = jobs, o.packing.threads = threads / jobs;
   kernels::apply_accuracy(o.packing, parse_accuracy(a.accuracy));
+  o.stop = &interrupt_requested;  // a candidate in flight stops at its next progress report
   return o;
 }
 
@@ -164,7 +167,8 @@ void print_result(const optimise::SearchResult& r, const optimise::ShareSpace& s
     std::printf("no RESOS evaluation was made\n");
     return;
   }
-  std::printf("RESOS optimum (%s): %s: %.5f ± %s\n", r.from_surface ? "response surface" : "best evaluation", shares_text(space, r.optimum).c_str(), r.density,
+  const char* model = r.method == optimise::Method::bayes ? "Gaussian process" : "response surface";
+  std::printf("RESOS optimum (%s): %s: %.5f ± %s\n", r.from_surface ? model : "best evaluation", shares_text(space, r.optimum).c_str(), r.density,
               g(r.standard_error, 2).c_str());
   std::printf("  within one standard error of it:");
   for (std::size_t k = 0; k < r.range.size(); ++k) std::printf("%s %s %s–%s %%", k ? "," : "", space.members[k].name.c_str(), g(r.range[k].lo, 4).c_str(), g(r.range[k].hi, 4).c_str());
@@ -213,6 +217,7 @@ Prepared prepare(const OptimiseArgs& a) {
   p.search.evaluations = a.evaluations > 0 ? a.evaluations : (a.budget > 0 || a.grid > 0) ? 100000 : 0;
   p.search.budget_seconds = a.budget;
   p.search.spread = a.spread;
+  p.search.method = !a.method.empty() ? optimise::parse_method(a.method) : p.space.dimension() > 1 ? optimise::Method::bayes : optimise::Method::surface;
   if (a.grid > 0) {
     p.search.grid_steps = static_cast<int>(std::lround(p.space.total / a.grid));
     if (std::abs(p.search.grid_steps * a.grid - p.space.total) > 1e-6 * p.space.total)
@@ -220,6 +225,23 @@ Prepared prepare(const OptimiseArgs& a) {
     p.search.steps = p.search.grid_steps * std::max(1, optimise::lattice_steps(p.space) / p.search.grid_steps);  // the grid on the lattice
   }
   return p;
+}
+
+// The search under the interrupt handler: a first SIGINT/SIGTERM stops the candidate in flight
+// (its finished packings stay kept) and ends the command with what the store holds.
+optimise::SearchResult search_interruptible(const Prepared& p, const optimise::CpmSurrogate& surrogate, const optimise::CandidateEstimator& estimator,
+                                            const OptimisePlace& place) {
+  const InterruptHandler on_signal;
+  try {
+    return optimise::search(p.space, surrogate, estimator, p.search);
+  } catch (const EstimateInterrupted&) {
+    std::fflush(stdout);
+    if (!place.store) throw Interrupted("interrupted: nothing was kept (--no-resume)", interrupt_exit_status());
+    throw Interrupted("interrupted: " + std::to_string(place.store->count()) + " evaluation(s) and " + std::to_string(place.store->packing_count()) +
+                          " finished packing(s) of the candidate in flight are kept in " + place.dir.string() +
+                          "; run the same command again to resume from them",
+                      interrupt_exit_status());
+  }
 }
 
 void run_optimise(const OptimiseArgs& a) {
@@ -231,7 +253,8 @@ void run_optimise(const OptimiseArgs& a) {
   models::EigenDensitySimulator simulator(so);
   const optimise::CpmSurrogate surrogate(p.mixture, p.space, a.eigen == "simulate" ? &simulator : nullptr);
   OptimisePlace place;
-  const json inputs = inputs_json(a, p.mixture);
+  json inputs = inputs_json(a, p.mixture);
+  inputs["method"] = optimise::to_string(p.search.method);
   open_store(place, a, inputs);
   const EstimateHooks hooks;
   const optimise::CandidateEstimator estimator(p.mixture, p.space, p.setup, p.options, hooks, place.store ? &*place.store : nullptr);
@@ -241,7 +264,7 @@ void run_optimise(const OptimiseArgs& a) {
     if (!place.dir.empty()) std::printf("evaluations are kept in %s%s\n", place.dir.string().c_str(), place.automatic ? " until the run completes" : "");
     p.search.on_evaluation = [&p](const optimise::Evaluation& e, int index) { print_evaluation(p.space, e, index); };
   }
-  const optimise::SearchResult r = optimise::search(p.space, surrogate, estimator, p.search);
+  const optimise::SearchResult r = search_interruptible(p, surrogate, estimator, place);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   print_result(r, p.space, seconds);
   json j = io::to_json(r, p.space, p.mixture);
@@ -286,6 +309,8 @@ void add_optimise_command(CLI::App& app) {
   cmd->add_option("--evaluations", a->evaluations, "most RESOS evaluations K (default: the surface's terms + 5)")->transform(checks::integer(1, 100000))->excludes(budget);
   cmd->add_option("--spread", a->spread, "percent: the first candidates' distance from CPM's optimum (default 10)")->check(checks::real(0.0, Bound::open, 100.0, Bound::closed));
   cmd->add_option("--grid", a->grid, "percent: evaluate every point of this share lattice instead of searching")->check(checks::real(0.0, Bound::open, 100.0, Bound::closed));
+  cmd->add_option("--method", a->method, "how candidates are proposed after the first design: surface or bayes (default: surface for two members, bayes for more)")
+      ->check(CLI::IsMember({"surface", "bayes"}));
   cmd->add_option("--eigen", a->eigen, "the surrogate's eigen-densities: simulate (default) or file")->check(CLI::IsMember({"simulate", "file"}));
   cmd->add_option("--eigen-n", a->eigen_n, "spheres per eigen-density simulation (default 10000)")->transform(checks::integer(2, 100'000'000));
   cmd->add_option("--json", a->json_file, "write the results as JSON to FILE")->check(checks::output_file());

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "io/json_file.hpp"
+#include "io/resume_store.hpp"
 
 namespace resos::io {
 namespace {
@@ -51,6 +52,14 @@ int OptimiseStore::count() const {
   std::error_code ec;
   for (const auto& f : std::filesystem::directory_iterator(dir_ / "evaluations", ec))
     if (f.path().extension() == ".json") ++n;
+  return n;
+}
+
+int OptimiseStore::packing_count() const {
+  int n = 0;
+  std::error_code ec;
+  for (const auto& d : std::filesystem::directory_iterator(dir_ / "packings", ec))
+    if (d.is_directory()) n += resume_record_count(d.path());
   return n;
 }
 

@@ -21,7 +21,8 @@ class OptimiseStore final : public optimise::EvaluationStore {
   void save(const optimise::Evaluation& evaluation) const override;  // atomically
   std::filesystem::path packings(const std::string& key) const override { return dir_ / "packings" / key; }
   const std::filesystem::path& dir() const { return dir_; }
-  int count() const;  // records kept
+  int count() const;          // records kept
+  int packing_count() const;  // finished packings kept of candidates in flight
 
  private:
   std::filesystem::path record(const std::string& key) const { return dir_ / "evaluations" / (key + ".json"); }

@@ -3,7 +3,13 @@
 // option, a non-zero exit, no output file.
 #include <doctest/doctest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -91,6 +97,7 @@ TEST_CASE("optimise_cli: bad input is one line naming the option, a non-zero exi
       {"--bounds fine=0:20 --bounds coarse=0:20", "--bounds"},
       {"--vary fine", "--vary"},
       {"--budget 0", "--budget"},
+      {"--method kriging", "--method"},
       {"--plot '" + (dir.path / "d.pdf").string() + "'", "--plot"},
   };
   for (const auto& [args, option] : cases) {
@@ -103,6 +110,75 @@ TEST_CASE("optimise_cli: bad input is one line naming the option, a non-zero exi
     CHECK_FALSE(fs::exists(dir.path / "best.toml"));
   }
   CHECK(dir.entries() == std::set<std::string>{"pair.toml"});
+}
+
+namespace {
+
+// Starts `command` through /bin/sh, which execs it (the pid is resos's), with SIGINT at its
+// default: a shell's background job would ignore it, and resos leaves an ignored signal ignored.
+pid_t start(const std::string& command) {
+  const std::string line = "exec " + command;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::signal(SIGINT, SIG_DFL);
+    ::execl("/bin/sh", "sh", "-c", line.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int evaluation_records(const fs::path& kept) {
+  int n = 0;
+  std::error_code ec;
+  for (const auto& f : fs::directory_iterator(kept / "evaluations", ec)) n += f.path().extension() == ".json" ? 1 : 0;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("optimise_cli: Ctrl-C stops the candidate in flight, keeps what finished, and the same command resumes to the same result" * doctest::timeout(300)) {
+  TempDir dir("optimise_interrupt");
+  const fs::path mixture = write_pair(dir.path), kept = dir.path / "kept";
+  const std::string base = std::string(RESOS_BINARY) + " optimise '" + mixture.string() + "' --n 1500 --repeat 2 --seed 3 --threads 1 --eigen file --quiet --evaluations 4";
+  const std::string outputs = " --resume '" + kept.string() + "' --json '" + (dir.path / "r.json").string() + "' --out '" + (dir.path / "best.toml").string() + "'";
+  const pid_t pid = start(base + outputs + " > '" + (dir.path / "out.txt").string() + "' 2> '" + (dir.path / "err.txt").string() + "'");
+  REQUIRE(pid > 0);
+  const auto t0 = std::chrono::steady_clock::now();  // Ctrl-C once the first evaluation is kept (polled for up to 120 s)
+  while (evaluation_records(kept) == 0 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120)) ::usleep(10000);
+  REQUIRE(::kill(pid, SIGINT) == 0);
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 128 + SIGINT);
+  const std::string err = resos_test::read_text(dir.path / "err.txt");
+  CHECK(err.find("resos: interrupted: ") != std::string::npos);
+  CHECK(err.find("evaluation(s) and ") != std::string::npos);
+  CHECK(err.find("kept in " + kept.string()) != std::string::npos);
+  CHECK(err.find("run the same command again") != std::string::npos);
+  CHECK(std::count(err.begin(), err.end(), '\n') == 1);
+  CHECK_FALSE(fs::exists(dir.path / "r.json"));  // nothing under a final name
+  CHECK_FALSE(fs::exists(dir.path / "best.toml"));
+  const int done = evaluation_records(kept);
+  CHECK(done >= 1);
+  CHECK(done < 4);
+
+  const resos_test::Run again = run(base + outputs, dir.path);
+  REQUIRE_MESSAGE(again.status == 0, again.err);
+  const json resumed = json::parse(resos_test::read_text(dir.path / "r.json"));
+  const resos_test::Run whole = run(base + " --no-resume --json '" + (dir.path / "whole.json").string() + "'", dir.path);
+  REQUIRE_MESSAGE(whole.status == 0, whole.err);
+  const json uninterrupted = json::parse(resos_test::read_text(dir.path / "whole.json"));
+  REQUIRE(resumed["evaluations"].size() == uninterrupted["evaluations"].size());
+  int replayed = 0;
+  for (std::size_t e = 0; e < resumed["evaluations"].size(); ++e) {
+    CHECK(resumed["evaluations"][e]["shares"] == uninterrupted["evaluations"][e]["shares"]);
+    CHECK(resumed["evaluations"][e]["density"] == uninterrupted["evaluations"][e]["density"]);
+    replayed += resumed["evaluations"][e]["resumed"].get<bool>() ? 1 : 0;
+  }
+  CHECK(replayed == done);
+  CHECK(resumed["optimum"]["shares"] == uninterrupted["optimum"]["shares"]);
+  CHECK(resumed["optimum"]["density"] == uninterrupted["optimum"]["density"]);
+  CHECK(fs::exists(dir.path / "best.toml"));
 }
 
 #endif
