@@ -1,7 +1,8 @@
 // resos optimise MIXTURE.toml (docs/optimise.md, docs/cli.md): the component shares of highest
 // packing density, by RESOS estimates with common random numbers, placed by the CPM surrogate and
-// steered by a response surface; the optimum with its range, CPM's beside it, every evaluation,
-// the diagram (plot/result_plot.py) and the optimal mixture as a mixture file.
+// steered by a response surface or a Gaussian process (--method); the optimum with its range,
+// CPM's beside it, every evaluation, the diagram (plot/result_plot.py) and the optimal mixture as
+// a mixture file. Ctrl-C stops it with every finished evaluation kept (app/interrupt.hpp).
 #include <algorithm>
 #include <chrono>
 #include <cmath>

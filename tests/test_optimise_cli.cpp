@@ -62,6 +62,9 @@ TEST_CASE("optimise_cli: a small run writes its JSON and the optimal mixture, an
   REQUIRE_MESSAGE(first.status == 0, first.err);
   const json j = json::parse(resos_test::read_text(dir.path / "r.json"));
   CHECK(j["command"] == "optimise");
+  CHECK(j["method"] == "surface");  // the default for two members
+  CHECK(j["inputs"]["method"] == "surface");
+  CHECK(j["gaussian_process"].is_null());
   REQUIRE(j["members"].size() == 2);
   CHECK(j["members"][1]["name"] == "coarse");
   REQUIRE(j["evaluations"].size() == 3);

@@ -75,6 +75,8 @@ with tempfile.TemporaryDirectory() as tmp:
     three = optimise(tmp, "three", [("fine", 1, 30), ("middle", 1.6, 30), ("coarse", 2.5, 40)], ["--evaluations", "8"])
     svg = plot(three, os.path.join(tmp, "three.svg"))
     evaluations = len(json.load(open(three))["evaluations"])
+    check(json.load(open(three))["method"] == "bayes", "ternary: three members are searched by the Gaussian process by default")
+    check("RESOS Gaussian-process mean" in svg, "ternary: the process's mean drawn")
     for name in ("fine 100 %", "middle 100 %", "coarse 100 %", "RESOS packing density"):
         check(name in svg, f"ternary: label '{name}'")
     check(markers(os.path.join(tmp, "three.svg"), "resos_points") == evaluations, "ternary: one marker per RESOS evaluation")
