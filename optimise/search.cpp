@@ -61,7 +61,7 @@ std::optional<GaussianProcess> fit_process(const std::vector<Evaluation>& done, 
 
 // The lattice point not yet evaluated of highest expected improvement over the best posterior
 // mean at an evaluation; none once that is below a tenth of the evaluations' typical standard
-// error (what is left to gain is below what RESOS's noise resolves).
+// error, the root of the median nugget (what is left to gain is below what RESOS's noise resolves).
 std::optional<Shares> improvement_proposal(const GaussianProcess& gp, const std::vector<Shares>& grid, const std::vector<Evaluation>& done, double unit) {
   double incumbent = -std::numeric_limits<double>::infinity();
   std::vector<double> se;
@@ -76,7 +76,7 @@ std::optional<Shares> improvement_proposal(const GaussianProcess& gp, const std:
   return best;
 }
 
-// Every lattice point inside the box of `points` (no extrapolation).
+// Whether `s` lies inside the box of `points` (the optimum is not extrapolated).
 bool inside_box(const Shares& s, const std::vector<SurfacePoint>& points) {
   for (std::size_t k = 0; k < s.size(); ++k) {
     auto [lo, hi] = std::minmax_element(points.begin(), points.end(), [k](const SurfacePoint& a, const SurfacePoint& b) { return a.shares[k] < b.shares[k]; });
