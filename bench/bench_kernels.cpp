@@ -1,64 +1,243 @@
-// Pair-kernel throughput: pair evaluations per second per core on a jammed monodisperse
-// packing (the engine's own state after `pack`), and the cost of one neighbour-list build.
-//   bench_kernels [--n 100000] [--threads T] [--repeat 200]
+// Pair-kernel throughput: pair evaluations per second per core on a jammed packing (the
+// engine's own state after `pack`), and the cost of one neighbour-list build.
+//   bench_kernels [--n 100000] [--threads T] [--repeat 200] [--ratio R] [--target PHI]
+//                 [--breakdown STEPS] [--stream N]
+// --ratio R: log-uniform diameters on [1/R, 1] (number ∝ 1/d) instead of equal spheres.
+// --target PHI: the state is the first valid one at φ ≥ PHI (a cheaper, jammed-ish state).
+// --breakdown STEPS: one minimiser step taken apart (bench/README.md, "The step at 10^6"):
+//   each kernel timed alone on the state, the bytes it moves, and STEPS steps of a growth
+//   driven like the protocol's (rebuilds included); --stream N (default 10^8, 0: none):
+//   copy and triad over N doubles at 1 and T threads, the machine's attainable bandwidth.
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <numbers>
 #include <string>
 #include <vector>
 
+#include "kernels/cpu_backend.hpp"
+#include "kernels/engine.hpp"
+#include "kernels/fire.hpp"
 #include "kernels/forces.hpp"
 #include "kernels/neighbour_list.hpp"
 #include "kernels/packing.hpp"
 #include "kernels/sphere_state.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+using namespace resos::kernels;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+struct Options {
   std::size_t n = 100000;
   int threads = omp_get_max_threads(), repeat = 200;
-  for (int a = 1; a + 1 < argc; a += 2) {
-    const std::string k = argv[a], v = argv[a + 1];
-    if (k == "--n") n = std::stoul(v);
-    else if (k == "--threads") threads = std::stoi(v);
-    else if (k == "--repeat") repeat = std::stoi(v);
-  }
-  using namespace resos::kernels;
-  // A jammed state to measure on: pack once (fast preset).
+  double ratio = 1.0, target = 0.0;
+  long breakdown = 0;
+  std::size_t stream = 100000000;
+};
+
+// A jammed state (fast preset) in the engine's units: unit cube, radii ascending, spatial order.
+SphereState jammed_state(const Options& o, double& phi) {
   PackingOptions opt;
-  opt.threads = threads;
+  opt.threads = o.threads;
   apply_accuracy(opt, Accuracy::fast);
-  std::vector<double> d(n, 1.0);
+  opt.target_density = o.target;
+  std::vector<double> d(o.n, 1.0);
+  for (std::size_t i = 0; i < o.n && o.ratio > 1.0; ++i)  // stratified log-uniform, ascending
+    d[i] = std::pow(o.ratio, (static_cast<double>(i) + 0.5) / static_cast<double>(o.n)) / o.ratio;
   const Packing p = pack(d, opt);
+  phi = p.packing_density;
   SphereState s;
-  s.resize(n);
+  s.resize(o.n);
   s.scale = 1.0 / p.box_length;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < o.n; ++i) {
     s.x[i] = p.x[i] / p.box_length;
     s.y[i] = p.y[i] / p.box_length;
     s.z[i] = p.z[i] / p.box_length;
-    s.radius[i] = 0.5;
+    s.radius[i] = 0.5 * d[i];
     s.id[i] = static_cast<std::int32_t>(i);
   }
+  s.contact_radius = s.radius.back();  // the weighted law's r_c, as the protocol sets it
+  return s;
+}
+
+// Best-of-5 copy (16 B per element) and triad (24 B) rates in GB/s over n doubles.
+struct Bandwidth {
+  double copy = 0, triad = 0;
+};
+
+Bandwidth stream_bandwidth(std::size_t n, int threads) {
+  std::vector<double> a(n), b(n, 1.0), c(n, 2.0);
+  Bandwidth best;
+  for (int rep = 0; rep < 5; ++rep) {
+    auto t0 = Clock::now();
+#pragma omp parallel for simd schedule(static) num_threads(threads)
+    for (std::size_t i = 0; i < n; ++i) a[i] = b[i];
+    best.copy = std::max(best.copy, 16e-9 * static_cast<double>(n) / seconds_since(t0));
+    t0 = Clock::now();
+#pragma omp parallel for simd schedule(static) num_threads(threads)
+    for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + 3.0 * c[i];
+    best.triad = std::max(best.triad, 24e-9 * static_cast<double>(n) / seconds_since(t0));
+  }
+  if (a[n / 2] != 7.0) std::printf("stream: wrong result\n");
+  return best;
+}
+
+// Milliseconds per call of each kernel of a step alone, repeated on the same state.
+struct KernelTimes {
+  ForcePhaseTimes force;
+  double force_ms = 0, power_ms = 0, move_ms = 0;
+};
+
+KernelTimes time_kernels(SphereState s, const std::vector<GridLevel>& levels, const NeighbourList& list, int threads,
+                         int repeat) {
+  CpuBackend cpu(threads);
+  KernelTimes k;
+  cpu.forces(s, list);
+  cpu.time_force_phases(&k.force);
+  std::vector<double> disp(levels.size(), 0.0);
+  const FireMove still{0.0, 0.0, 1.0, 1.0, 0.0};  // every array read and written, nothing moves
+  auto t0 = Clock::now();
+  for (int r = 0; r < repeat; ++r) cpu.forces(s, list);
+  k.force_ms = 1e3 * seconds_since(t0) / repeat;
+  t0 = Clock::now();
+  double sink = 0;
+  for (int r = 0; r < repeat; ++r) sink += cpu.power(s).ff;
+  k.power_ms = 1e3 * seconds_since(t0) / repeat;
+  t0 = Clock::now();
+  for (int r = 0; r < repeat; ++r) cpu.move(s, levels, list, still, disp);
+  k.move_ms = 1e3 * seconds_since(t0) / repeat;
+  if (!(sink >= 0)) std::printf("power: not finite\n");
+  return k;
+}
+
+// Steps of a growth at the overlap bound, as the protocol's growth stage drives it:
+// φ ← φ(1 + 3·10^-4·clamp(1 − δ/δ*, −1, 1)), δ* = 10^-2. Milliseconds per step, list builds.
+struct DriveTimes {
+  double step_ms = 0;
+  long builds = 0;
+};
+
+DriveTimes time_growth(SphereState s, int threads, long steps) {
+  double volume = 0;
+  for (double r : s.radius) volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  Engine e(std::move(s), threads, DevicePlan{});
+  e.reorder();
+  double phi = volume * std::pow(e.state().scale, 3);
+  FireMinimiser fire(e);
+  const auto control = [&](const ForceSums& sums, long) {
+    phi *= 1.0 + 3e-4 * std::clamp(1.0 - sums.max_overlap / 1e-2, -1.0, 1.0);
+    e.state().scale = std::cbrt(phi / volume);
+    return true;
+  };
+  const long builds0 = e.list().builds();
+  const auto t0 = Clock::now();
+  const RelaxResult r = fire.drive(steps, control, [](const ForceSums&, long) {});
+  DriveTimes d;
+  d.step_ms = 1e3 * seconds_since(t0) / static_cast<double>(std::max<long>(r.steps, 1));
+  d.builds = e.list().builds() - builds0;
+  return d;
+}
+
+// Bytes each kernel must read and write at least (arrays × n × 8 B; the list's entries), MB.
+struct StepBytes {
+  double zero, pairs, reduce, power, move;
+  double force() const { return zero + pairs + reduce; }
+  double step() const { return force() + power + move; }
+};
+
+StepBytes step_bytes(std::size_t n, std::size_t pairs, int threads) {
+  const double N = static_cast<double>(n) * 1e-6, P = static_cast<double>(pairs) * 1e-6;
+  StepBytes b;
+  b.zero = 4 * 8 * N;                      // fx, fy, fz, km written
+  b.pairs = 8 * N + 4 * P + 4 * 8 * N      // offsets, neighbours, x, y, z, radius read
+            + 2 * 4 * 8 * N;               // the four sums read and written once per sphere
+  b.reduce = (threads - 1) * 4 * 4 * 8 * N;  // per extra thread: buffer and output read, both written
+  b.power = 7 * 8 * N;                     // f, km, v read
+  b.move = (4 + 6) * 8 * N + 3 * 4 * N     // f, km, x, v, reference positions read
+           + 6 * 8 * N;                    // x, v written
+  return b;
+}
+
+void print_breakdown(const Options& o, const SphereState& s, const std::vector<GridLevel>& levels,
+                     const NeighbourList& list, double build_ms) {
+  const KernelTimes k = time_kernels(s, levels, list, o.threads, o.repeat);
+  const DriveTimes d = time_growth(s, o.threads, o.breakdown);
+  const StepBytes b = step_bytes(s.size(), list.pairs(), o.threads);
+  const double calls = static_cast<double>(std::max<long>(k.force.calls, 1));
+  const double per_step_build = build_ms * static_cast<double>(d.builds) / static_cast<double>(o.breakdown);
+  const double parts_ms = k.force_ms + k.power_ms + k.move_ms;
+  std::printf("{\"breakdown\":{\"n\":%zu,\"threads\":%d,\"force_ms\":%.3f,\"zero_ms\":%.3f,\"pairs_ms\":%.3f,\"wait_ms\":%.3f,"
+              "\"reduce_ms\":%.3f,\"power_ms\":%.3f,\"move_ms\":%.3f,\"kernels_ms\":%.3f,\"growth_step_ms\":%.3f,"
+              "\"growth_steps\":%ld,\"builds\":%ld,\"build_ms\":%.2f,\"build_ms_per_step\":%.3f,",
+              s.size(), o.threads, k.force_ms, 1e3 * k.force.zero / calls, 1e3 * k.force.pairs / calls,
+              1e3 * k.force.wait / calls, 1e3 * k.force.reduce / calls, k.power_ms, k.move_ms, parts_ms, d.step_ms,
+              o.breakdown, d.builds, build_ms, per_step_build);
+  std::printf("\"MB\":{\"zero\":%.1f,\"pairs\":%.1f,\"reduce\":%.1f,\"power\":%.1f,\"move\":%.1f,\"step\":%.1f},"
+              "\"GBps\":{\"force\":%.2f,\"power\":%.2f,\"move\":%.2f,\"kernels\":%.2f,\"growth_step\":%.2f}}}\n",
+              b.zero, b.pairs, b.reduce, b.power, b.move, b.step(), b.force() / k.force_ms, b.power / k.power_ms,
+              b.move / k.move_ms, b.step() / parts_ms, b.step() / d.step_ms);
+  if (o.stream == 0) return;
+  for (int t : {1, o.threads}) {
+    const Bandwidth bw = stream_bandwidth(o.stream, t);
+    std::printf("{\"stream\":{\"doubles\":%zu,\"threads\":%d,\"copy_GBps\":%.2f,\"triad_GBps\":%.2f}}\n", o.stream, t,
+                bw.copy, bw.triad);
+    if (o.threads == 1) break;
+  }
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int a = 1; a + 1 < argc; a += 2) {
+    const std::string k = argv[a], v = argv[a + 1];
+    if (k == "--n") o.n = std::stoul(v);
+    else if (k == "--threads") o.threads = std::stoi(v);
+    else if (k == "--repeat") o.repeat = std::stoi(v);
+    else if (k == "--ratio") o.ratio = std::stod(v);
+    else if (k == "--target") o.target = std::stod(v);
+    else if (k == "--breakdown") o.breakdown = std::stol(v);
+    else if (k == "--stream") o.stream = std::stoul(v);
+    else {
+      std::fprintf(stderr, "bench_kernels: unknown option %s\n", k.c_str());
+      std::exit(2);
+    }
+  }
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options o = parse(argc, argv);
+  double phi = 0;
+  SphereState s = jammed_state(o, phi);
   std::vector<GridLevel> levels = make_levels(s.radius);
   NeighbourList list(0.2);
   // The engine's order (spatial_order): the packing returns the spheres in input order, whose
   // neighbours are anywhere in memory.
   spatial_order(s, levels, s.scale, list.skin_factor());
-  const auto b0 = std::chrono::steady_clock::now();
+  const auto b0 = Clock::now();
   const int builds = 10;
-  for (int b = 0; b < builds; ++b) list.build(s, levels, threads);
-  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count() / builds;
+  for (int b = 0; b < builds; ++b) list.build(s, levels, o.threads);
+  const double build_s = seconds_since(b0) / builds;
   ForceField forces;
-  forces.compute(s, list, threads);
-  const auto t0 = std::chrono::steady_clock::now();
+  forces.compute(s, list, o.threads);
+  const auto t0 = Clock::now();
   double sink = 0;
-  for (int r = 0; r < repeat; ++r) sink += forces.compute(s, list, threads).energy;
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / repeat;
+  for (int r = 0; r < o.repeat; ++r) sink += forces.compute(s, list, o.threads).energy;
+  const double secs = seconds_since(t0) / o.repeat;
   const double pairs = static_cast<double>(list.pairs());
-  std::printf("{\"n\":%zu,\"threads\":%d,\"phi\":%.5f,\"pairs\":%.0f,\"pairs_per_sphere\":%.2f,\"force_ms\":%.3f,"
+  std::printf("{\"n\":%zu,\"threads\":%d,\"ratio\":%.0f,\"phi\":%.5f,\"pairs\":%.0f,\"pairs_per_sphere\":%.2f,\"force_ms\":%.3f,"
               "\"pairs_per_second\":%.3e,\"pairs_per_second_per_core\":%.3e,\"build_ms\":%.2f,\"energy\":%.3e}\n",
-              n, threads, p.packing_density, pairs, pairs / static_cast<double>(n), 1e3 * secs, pairs / secs,
-              pairs / secs / threads, 1e3 * build_s, sink / repeat);
+              o.n, o.threads, o.ratio, phi, pairs, pairs / static_cast<double>(o.n), 1e3 * secs, pairs / secs,
+              pairs / secs / o.threads, 1e3 * build_s, sink / o.repeat);
+  std::fflush(stdout);
+  if (o.breakdown > 0) print_breakdown(o, s, levels, list, 1e3 * build_s);
 }

@@ -23,6 +23,8 @@ class CpuBackend {
   void displacement(const SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list,
                     std::vector<double>& level_disp);
   void rest(SphereState& s);
+  // The force evaluation's phases timed into *t (benchmarks; nullptr: not timed).
+  void time_force_phases(ForcePhaseTimes* t) { forces_.time_phases(t); }
 
   // The state lives on the host: nothing to copy, the list is always there.
   void state_to_device(const SphereState&) {}

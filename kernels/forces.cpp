@@ -13,9 +13,12 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
   const std::size_t n = s.size();
   size_buffers(n, threads);
   std::vector<ForceSums> part(static_cast<std::size_t>(threads));
+  double clock[4] = {0, 0, 0, 0};  // thread 0's phase boundaries, when timed
+  const bool timed = times_ != nullptr;
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num();
+    if (timed && t == 0) clock[0] = omp_get_wtime();
     // Buffers start at zero: thread 0's is the output, the others were zeroed by the reduction.
     if (t == 0) {
       std::fill(fx_.begin(), fx_.end(), 0.0);
@@ -24,10 +27,14 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
       std::fill(km_.begin(), km_.end(), 0.0);
     }
 #pragma omp barrier
+    if (timed && t == 0) clock[1] = omp_get_wtime();
     part[static_cast<std::size_t>(t)] = accumulate(s, list, t);
+    if (timed && t == 0) clock[2] = omp_get_wtime();
 #pragma omp barrier
+    if (timed && t == 0) clock[3] = omp_get_wtime();
     if (threads > 1) reduce_buffers(static_range(n, t, threads), threads);
   }
+  if (timed) record_phases(clock, omp_get_wtime());
   ForceSums total;
   for (const auto& p : part) {
     total.energy += p.energy;
@@ -35,6 +42,14 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
     total.pair_force2 += p.pair_force2;
   }
   return total;
+}
+
+void ForceField::record_phases(const double* clock, double end) {
+  times_->zero += clock[1] - clock[0];
+  times_->pairs += clock[2] - clock[1];
+  times_->wait += clock[3] - clock[2];
+  times_->reduce += end - clock[3];
+  ++times_->calls;
 }
 
 void ForceField::size_buffers(std::size_t n, int threads) {

@@ -57,6 +57,16 @@ inline double inverse_cube(double contact_radius) {
   return contact_radius > 0.0 ? 1.0 / (contact_radius * contact_radius * contact_radius) : 0.0;
 }
 
+// Seconds thread 0 spent in the phases of ForceField::compute, summed over calls (the
+// benchmarks' breakdown of a step: bench_kernels --breakdown).
+struct ForcePhaseTimes {
+  double zero = 0;    // the output zeroed
+  double pairs = 0;   // thread 0's pairs (pair law and scatter)
+  double wait = 0;    // waiting for the other threads' pairs
+  double reduce = 0;  // the private buffers added into the output
+  long calls = 0;
+};
+
 class ForceField {
  public:
   // Computes F into fx, fy, fz (resized to N) and returns the sums.
@@ -66,6 +76,8 @@ class ForceField {
   const std::vector<double>& fz() const { return fz_; }
   // Σ_contacts 2w_ij/σ_ij²: the diagonal of the overlap energy's Hessian, FIRE's preconditioner.
   const std::vector<double>& stiffness() const { return km_; }
+  // Times of the phases accumulate into *t from now on (nullptr: not timed).
+  void time_phases(ForcePhaseTimes* t) { times_ = t; }
 
  private:
   void size_buffers(std::size_t n, int threads);
@@ -73,9 +85,12 @@ class ForceField {
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
   // Spheres r of every other thread's buffer added into the output, in thread order.
   void reduce_buffers(IndexRange r, int threads);
+  // Adds thread 0's phase boundaries clock[0..3] and the end of the reduction to *times_.
+  void record_phases(const double* clock, double end);
 
   std::vector<double> fx_, fy_, fz_, km_;
   std::vector<std::vector<double>> bx_, by_, bz_, bm_;  // per-thread buffers (thread 0 writes fx_ directly)
+  ForcePhaseTimes* times_ = nullptr;
 };
 
 }  // namespace resos::kernels
