@@ -4,39 +4,46 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 
 #include "kernels/parallel.hpp"
 
 namespace resos::kernels {
 
+namespace {
+
+// CPU time of the calling thread: phases timed by it do not count the time it was preempted.
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+}  // namespace
+
 ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, int threads) {
   const std::size_t n = s.size();
   size_buffers(n, threads);
-  std::vector<ForceSums> part(static_cast<std::size_t>(threads));
+  part_.resize(static_cast<std::size_t>(threads));
   double clock[4] = {0, 0, 0, 0};  // thread 0's phase boundaries, when timed
   const bool timed = times_ != nullptr;
 #pragma omp parallel num_threads(threads)
   {
     const int t = omp_get_thread_num();
-    if (timed && t == 0) clock[0] = omp_get_wtime();
+    if (timed && t == 0) clock[0] = thread_cpu_seconds();
     // Buffers start at zero: thread 0's is the output, the others were zeroed by the reduction.
-    if (t == 0) {
-      std::fill(fx_.begin(), fx_.end(), 0.0);
-      std::fill(fy_.begin(), fy_.end(), 0.0);
-      std::fill(fz_.begin(), fz_.end(), 0.0);
-      std::fill(km_.begin(), km_.end(), 0.0);
-    }
+    clear_output(list, t, threads);
 #pragma omp barrier
-    if (timed && t == 0) clock[1] = omp_get_wtime();
-    part[static_cast<std::size_t>(t)] = accumulate(s, list, t);
-    if (timed && t == 0) clock[2] = omp_get_wtime();
+    if (timed && t == 0) clock[1] = thread_cpu_seconds();
+    part_[static_cast<std::size_t>(t)] = accumulate(s, list, t);
+    if (timed && t == 0) clock[2] = thread_cpu_seconds();
 #pragma omp barrier
-    if (timed && t == 0) clock[3] = omp_get_wtime();
-    if (threads > 1) reduce_buffers(static_range(n, t, threads), threads);
+    if (timed && t == 0) clock[3] = thread_cpu_seconds();
+    if (threads > 1) reduce_buffers(list, t, threads);
   }
-  if (timed) record_phases(clock, omp_get_wtime());
+  if (timed) record_phases(clock, thread_cpu_seconds());
   ForceSums total;
-  for (const auto& p : part) {
+  for (const auto& p : part_) {
     total.energy += p.energy;
     total.max_overlap = std::max(total.max_overlap, p.max_overlap);
     total.pair_force2 += p.pair_force2;
@@ -98,10 +105,11 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const std::size_t k_end = list.begin(split[static_cast<std::size_t>(t) + 1]);
   for (std::size_t kb = k_begin; kb < k_end; kb += block) {
     const std::size_t m = std::min(block, k_end - kb);
-    for (std::size_t k = 0; k < m; ++k) {
-      while (offset[owner + 1] <= kb + k) ++owner;
-      bi[k] = static_cast<std::int32_t>(owner);
+    for (std::size_t k = 0; k < m; ++owner) {  // one owner's row at a time
+      const std::size_t row_end = std::min(offset[owner + 1] - kb, m);
+      for (; k < row_end; ++k) bi[k] = static_cast<std::int32_t>(owner);
     }
+    --owner;  // the last row may go on in the next block
     const std::int32_t* bj = nb + kb;
 #pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(px, py, pz, pk : 64)
     for (std::size_t k = 0; k < m; ++k) {
@@ -129,23 +137,73 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   return sums;
 }
 
-void ForceField::reduce_buffers(IndexRange r, int threads) {
-  // The private buffers into thread 0's in thread order, zeroed for next time.
-  for (int u = 1; u < threads; ++u) {
-    double* bxu = bx_[static_cast<std::size_t>(u)].data();
-    double* byu = by_[static_cast<std::size_t>(u)].data();
-    double* bzu = bz_[static_cast<std::size_t>(u)].data();
-    double* bmu = bm_[static_cast<std::size_t>(u)].data();
+// With one thread the whole output; with more, each thread its share of the blocks thread 0
+// writes (the reduction sets the others).
+void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
+  const std::size_t n = fx_.size(), bs = NeighbourList::force_block;
+  if (threads == 1) {
+    std::fill(fx_.begin(), fx_.end(), 0.0);
+    std::fill(fy_.begin(), fy_.end(), 0.0);
+    std::fill(fz_.begin(), fz_.end(), 0.0);
+    std::fill(km_.begin(), km_.end(), 0.0);
+    return;
+  }
+  const std::uint8_t* mine = list.touched(0);
+  const IndexRange r = static_range(list.blocks(), t, threads);
+  for (std::size_t b = r.begin; b < r.end; ++b) {
+    if (!mine[b]) continue;
+    const std::size_t i0 = b * bs, i1 = std::min(n, i0 + bs);
+    std::fill(fx_.begin() + i0, fx_.begin() + i1, 0.0);
+    std::fill(fy_.begin() + i0, fy_.begin() + i1, 0.0);
+    std::fill(fz_.begin() + i0, fz_.begin() + i1, 0.0);
+    std::fill(km_.begin() + i0, km_.begin() + i1, 0.0);
+  }
+}
+
+namespace {
+
+// out[i] ← out[i] + buf[i] (or buf[i] where out holds nothing yet), buf[i] ← 0, i in [i0, i1).
+inline void add_and_clear(double* out, double* buf, std::size_t i0, std::size_t i1, bool first) {
+  if (first) {
 #pragma omp simd
-    for (std::size_t i = r.begin; i < r.end; ++i) {
-      fx_[i] += bxu[i];
-      fy_[i] += byu[i];
-      fz_[i] += bzu[i];
-      km_[i] += bmu[i];
-      bmu[i] = 0.0;
-      bxu[i] = 0.0;
-      byu[i] = 0.0;
-      bzu[i] = 0.0;
+    for (std::size_t i = i0; i < i1; ++i) {
+      out[i] = buf[i];
+      buf[i] = 0.0;
+    }
+  } else {
+#pragma omp simd
+    for (std::size_t i = i0; i < i1; ++i) {
+      out[i] += buf[i];
+      buf[i] = 0.0;
+    }
+  }
+}
+
+}  // namespace
+
+void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
+  // Thread t's share of the blocks: the private buffers added into thread 0's output in thread
+  // order, each zeroed for next time. Only the blocks a thread can have written: the rest of
+  // its buffer is zero, and adding zero changes no bit (a sum started at +0 is never −0).
+  const std::size_t n = fx_.size(), bs = NeighbourList::force_block;
+  const IndexRange r = static_range(list.blocks(), t, threads);
+  for (std::size_t b = r.begin; b < r.end; ++b) {
+    const std::size_t i0 = b * bs, i1 = std::min(n, i0 + bs);
+    bool written = list.touched(0)[b] != 0;
+    for (int u = 1; u < threads; ++u) {
+      if (!list.touched(u)[b]) continue;
+      const auto k = static_cast<std::size_t>(u);
+      add_and_clear(fx_.data(), bx_[k].data(), i0, i1, !written);
+      add_and_clear(fy_.data(), by_[k].data(), i0, i1, !written);
+      add_and_clear(fz_.data(), bz_[k].data(), i0, i1, !written);
+      add_and_clear(km_.data(), bm_[k].data(), i0, i1, !written);
+      written = true;
+    }
+    if (!written) {  // no pair reaches these spheres
+      std::fill(fx_.begin() + i0, fx_.begin() + i1, 0.0);
+      std::fill(fy_.begin() + i0, fy_.begin() + i1, 0.0);
+      std::fill(fz_.begin() + i0, fz_.begin() + i1, 0.0);
+      std::fill(km_.begin() + i0, km_.begin() + i1, 0.0);
     }
   }
 }

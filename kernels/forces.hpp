@@ -57,8 +57,8 @@ inline double inverse_cube(double contact_radius) {
   return contact_radius > 0.0 ? 1.0 / (contact_radius * contact_radius * contact_radius) : 0.0;
 }
 
-// Seconds thread 0 spent in the phases of ForceField::compute, summed over calls (the
-// benchmarks' breakdown of a step: bench_kernels --breakdown).
+// CPU seconds thread 0 spent in the phases of ForceField::compute, summed over calls (the
+// benchmarks' breakdown of a step: bench_kernels --breakdown; waiting threads spin).
 struct ForcePhaseTimes {
   double zero = 0;    // the output zeroed
   double pairs = 0;   // thread 0's pairs (pair law and scatter)
@@ -83,13 +83,17 @@ class ForceField {
   void size_buffers(std::size_t n, int threads);
   // Thread t's pairs into its buffer (thread 0: the output); its sums.
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
-  // Spheres r of every other thread's buffer added into the output, in thread order.
-  void reduce_buffers(IndexRange r, int threads);
+  // Thread t's share of zeroing the output before the pairs.
+  void clear_output(const NeighbourList& list, int t, int threads);
+  // Thread t's share of the blocks: every other thread's buffer added into the output, in
+  // thread order (only the blocks each can have written: NeighbourList::touched).
+  void reduce_buffers(const NeighbourList& list, int t, int threads);
   // Adds thread 0's phase boundaries clock[0..3] and the end of the reduction to *times_.
   void record_phases(const double* clock, double end);
 
   std::vector<double> fx_, fy_, fz_, km_;
   std::vector<std::vector<double>> bx_, by_, bz_, bm_;  // per-thread buffers (thread 0 writes fx_ directly)
+  std::vector<ForceSums> part_;  // per-thread sums of one evaluation
   ForcePhaseTimes* times_ = nullptr;
 };
 

@@ -136,12 +136,26 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   for (std::size_t chunk = 0; chunk < chunks; ++chunk)
     std::copy(local_[chunk].begin(), local_[chunk].end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[chunk * kBuildChunk]));
   split_ = weighted_splits(offset_, threads);
+  mark_touched_blocks(threads);
 
   x_ref_.assign(s.x.begin(), s.x.end());
   y_ref_.assign(s.y.begin(), s.y.end());
   z_ref_.assign(s.z.begin(), s.z.end());
   scale_ref_ = s.scale;
   ++builds_;
+}
+
+void NeighbourList::mark_touched_blocks(int threads) {
+  const std::size_t nb = blocks();
+  touched_.assign(static_cast<std::size_t>(threads) * nb, 0);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (int t = 0; t < threads; ++t) {
+    std::uint8_t* mark = touched_.data() + static_cast<std::size_t>(t) * nb;
+    const std::size_t first = split_[static_cast<std::size_t>(t)], last = split_[static_cast<std::size_t>(t) + 1];
+    if (first == last) continue;
+    for (std::size_t b = first / force_block; b <= (last - 1) / force_block; ++b) mark[b] = 1;
+    for (std::size_t k = offset_[first]; k < offset_[last]; ++k) mark[static_cast<std::size_t>(neighbour_[k]) / force_block] = 1;
+  }
 }
 
 void NeighbourList::adapt_skins(const std::vector<GridLevel>& levels, double scale) {

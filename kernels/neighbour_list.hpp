@@ -78,6 +78,12 @@ class NeighbourList {
   // Thread t works on spheres [split[t], split[t+1]) in pair loops: equal pair counts per thread.
   const std::vector<std::size_t>& split() const { return split_; }
   const std::vector<std::size_t>& offsets() const { return offset_; }
+  // Spheres per block of the force buffers' bookkeeping (ForceField): 32 KB of one array.
+  static constexpr std::size_t force_block = 4096;
+  std::size_t blocks() const { return (offset_.size() + force_block - 2) / force_block; }
+  // touched(t)[b] != 0 when thread t's pairs may reach a sphere of block b (owner or
+  // neighbour; a superset is safe): the blocks of its force buffer it can write.
+  const std::uint8_t* touched(int t) const { return touched_.data() + static_cast<std::size_t>(t) * blocks(); }
   long builds() const { return builds_; }
   double skin_factor() const { return kappa_; }
 
@@ -85,6 +91,8 @@ class NeighbourList {
   // Skins of the level pairs for this build, from how far the last list's spheres moved.
   void adapt_skins(const std::vector<GridLevel>& levels, double scale);
   // Appends the neighbours j of sphere i (each pair once) within the cutoff.
+  // touched_ from the split and the neighbours (after both are built).
+  void mark_touched_blocks(int threads);
   void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                   std::vector<std::int32_t>& out) const;
 
@@ -92,6 +100,7 @@ class NeighbourList {
   std::vector<std::size_t> offset_;
   std::vector<std::int32_t> neighbour_;
   std::vector<std::size_t> split_;
+  std::vector<std::uint8_t> touched_;  // threads × blocks(), see touched()
   std::vector<float> x_ref_, y_ref_, z_ref_;
   double scale_ref_ = 0;
   std::vector<int> level_of_;                       // scratch of build()

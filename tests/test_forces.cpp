@@ -331,3 +331,46 @@ TEST_CASE("forces: FIRE, step limit and the control callback") {
     CHECK(res.sums.max_overlap == doctest::Approx(brute_energy(e.state()).max_overlap).epsilon(1e-9));
   }
 }
+
+TEST_CASE("forces: a force field reused across lists and states gives a fresh one's forces bit for bit") {
+  // 3·4096 + 100 spheres: several blocks of the buffers' bookkeeping (NeighbourList::force_block).
+  std::vector<double> r;
+  std::mt19937_64 rng(131);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < 3 * 4096 + 100; ++k) r.push_back(std::pow(10.0, -0.5 * u(rng)));
+  const SphereState dense = random_state_at(r, 0.70, 132);
+  SphereState dilute = dense;
+  dilute.scale = dense.scale * 0.2;  // φ/125: most spheres have no pair at all
+  const std::vector<GridLevel> levels = make_levels(dense.radius);
+  for (int threads : {2, 3}) {
+    ForceField reused;
+    for (const SphereState* s : std::vector<const SphereState*>{&dense, &dilute, &dense}) {
+      std::vector<GridLevel> lv = levels;
+      NeighbourList list(0.2);
+      list.build(*s, lv, threads);
+      const ForceSums sums = reused.compute(*s, list, threads);
+      ForceField fresh;
+      const ForceSums expect = fresh.compute(*s, list, threads);
+      CHECK(sums.energy == expect.energy);
+      CHECK(reused.fx() == fresh.fx());
+      CHECK(reused.fy() == fresh.fy());
+      CHECK(reused.fz() == fresh.fz());
+      CHECK(reused.stiffness() == fresh.stiffness());
+      // Against one thread: the same sums in another order.
+      ForceField one;
+      std::vector<GridLevel> lv1 = levels;
+      NeighbourList list1(0.2);
+      list1.build(*s, lv1, 1);
+      one.compute(*s, list1, 1);
+      double worst = 0, scale = 0;
+      for (std::size_t i = 0; i < r.size(); ++i) {
+        worst = std::max(worst, std::abs(reused.stiffness()[i] - one.stiffness()[i]) + std::abs(reused.fx()[i] - one.fx()[i]));
+        scale = std::max(scale, std::abs(one.stiffness()[i]) + std::abs(one.fx()[i]));
+      }
+      CHECK(scale > 0);
+      CHECK(worst <= 1e-12 * scale);
+      // The dilute state: most spheres had forces in the dense state and have none now.
+      if (s == &dilute) CHECK(std::count(reused.stiffness().begin(), reused.stiffness().end(), 0.0) > 6000);
+    }
+  }
+}
