@@ -3,10 +3,11 @@
 //   bench_kernels [--n 100000] [--threads T] [--repeat 200] [--ratio R] [--target PHI]
 //                 [--breakdown STEPS] [--stream N]
 // --ratio R: log-uniform diameters on [1/R, 1] (number ∝ 1/d) instead of equal spheres.
-// --target PHI: the state is the first valid one at φ ≥ PHI (a cheaper, jammed-ish state).
+// --target PHI [--phi0 PHI0]: the state is the first valid one at φ ≥ PHI, from a random start
+//   at PHI0 (default 0.70): a cheaper state than a jammed one.
 // --breakdown STEPS: one minimiser step taken apart (bench/README.md, "The step at 10^6"):
-//   each kernel timed alone on the state, the bytes it moves, and STEPS steps of a growth
-//   driven like the protocol's (rebuilds included); --stream N (default 10^8, 0: none):
+//   STEPS steps of a growth driven like the protocol's (list builds included), then each
+//   kernel alone on the state it reached, with the bytes it moves; --stream N (10^8, 0: none):
 //   copy and triad over N doubles at 1 and T threads, the machine's attainable bandwidth.
 #include <omp.h>
 
@@ -16,6 +17,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -34,11 +36,13 @@ using namespace resos::kernels;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+// CPU seconds of the process (all threads) since c0: on a loaded machine, what preemption does not inflate.
+double cpu_since(std::clock_t c0) { return static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC; }
 
 struct Options {
   std::size_t n = 100000;
   int threads = omp_get_max_threads(), repeat = 200;
-  double ratio = 1.0, target = 0.0;
+  double ratio = 1.0, target = 0.0, phi0 = 0.0;
   long breakdown = 0;
   std::size_t stream = 100000000;
 };
@@ -49,6 +53,7 @@ SphereState jammed_state(const Options& o, double& phi) {
   opt.threads = o.threads;
   apply_accuracy(opt, Accuracy::fast);
   opt.target_density = o.target;
+  if (o.phi0 > 0) opt.initial_density = o.phi0;
   std::vector<double> d(o.n, 1.0);
   for (std::size_t i = 0; i < o.n && o.ratio > 1.0; ++i)  // stratified log-uniform, ascending
     d[i] = std::pow(o.ratio, (static_cast<double>(i) + 0.5) / static_cast<double>(o.n)) / o.ratio;
@@ -90,7 +95,8 @@ Bandwidth stream_bandwidth(std::size_t n, int threads) {
   return best;
 }
 
-// Milliseconds per call of each kernel of a step alone, repeated on the same state.
+// Milliseconds per call of each kernel of a step alone, repeated on the same state: the
+// process's CPU time divided by the threads (equal to the wall time on an idle machine).
 struct KernelTimes {
   ForcePhaseTimes force;
   double force_ms = 0, power_ms = 0, move_ms = 0;
@@ -104,28 +110,45 @@ KernelTimes time_kernels(SphereState s, const std::vector<GridLevel>& levels, co
   cpu.time_force_phases(&k.force);
   std::vector<double> disp(levels.size(), 0.0);
   const FireMove still{0.0, 0.0, 1.0, 1.0, 0.0};  // every array read and written, nothing moves
-  auto t0 = Clock::now();
+  auto c0 = std::clock();
   for (int r = 0; r < repeat; ++r) cpu.forces(s, list);
-  k.force_ms = 1e3 * seconds_since(t0) / repeat;
-  t0 = Clock::now();
+  k.force_ms = 1e3 * cpu_since(c0) / repeat / threads;
+  c0 = std::clock();
   double sink = 0;
   for (int r = 0; r < repeat; ++r) sink += cpu.power(s).ff;
-  k.power_ms = 1e3 * seconds_since(t0) / repeat;
-  t0 = Clock::now();
+  k.power_ms = 1e3 * cpu_since(c0) / repeat / threads;
+  c0 = std::clock();
   for (int r = 0; r < repeat; ++r) cpu.move(s, levels, list, still, disp);
-  k.move_ms = 1e3 * seconds_since(t0) / repeat;
+  k.move_ms = 1e3 * cpu_since(c0) / repeat / threads;
   if (!(sink >= 0)) std::printf("power: not finite\n");
   return k;
 }
 
+// List entries whose pair overlaps (δ > 0): the pairs with a force.
+std::size_t contacts(const SphereState& s, const NeighbourList& list) {
+  std::size_t c = 0;
+  const double inv_rc3 = inverse_cube(s.contact_radius);
+  for (std::size_t i = 0; i < s.size(); ++i)
+    for (std::size_t k = list.begin(i); k < list.end(i); ++k) {
+      const auto j = static_cast<std::size_t>(list.neighbours()[k]);
+      const PairForce q = overlap_pair(s.x[i] - s.x[j], s.y[i] - s.y[j], s.z[i] - s.z[j],
+                                       s.scale * (s.radius[i] + s.radius[j]), pair_weight(s.radius[i], s.radius[j], inv_rc3));
+      c += q.delta > 0.0;
+    }
+  return c;
+}
+
 // Steps of a growth at the overlap bound, as the protocol's growth stage drives it:
-// φ ← φ(1 + 3·10^-4·clamp(1 − δ/δ*, −1, 1)), δ* = 10^-2. Milliseconds per step, list builds.
-struct DriveTimes {
-  double step_ms = 0;
+// φ ← φ(1 + 3·10^-4·clamp(1 − δ/δ*, −1, 1)), δ* = 10^-2 (milliseconds per step, list
+// builds); then each kernel alone on the state it reached (time_kernels).
+struct GrowthTimes {
+  double step_ms = 0, step_cpu_ms = 0, build_ms = 0;  // wall; CPU / threads
   long builds = 0;
+  std::size_t pairs = 0, contacts = 0;
+  KernelTimes kernels;
 };
 
-DriveTimes time_growth(SphereState s, int threads, long steps) {
+GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
   double volume = 0;
   for (double r : s.radius) volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
   Engine e(std::move(s), threads, DevicePlan{});
@@ -139,11 +162,23 @@ DriveTimes time_growth(SphereState s, int threads, long steps) {
   };
   const long builds0 = e.list().builds();
   const auto t0 = Clock::now();
+  const auto c0 = std::clock();
   const RelaxResult r = fire.drive(steps, control, [](const ForceSums&, long) {});
-  DriveTimes d;
-  d.step_ms = 1e3 * seconds_since(t0) / static_cast<double>(std::max<long>(r.steps, 1));
-  d.builds = e.list().builds() - builds0;
-  return d;
+  GrowthTimes g;
+  const double done = static_cast<double>(std::max<long>(r.steps, 1));
+  g.step_ms = 1e3 * seconds_since(t0) / done;
+  g.step_cpu_ms = 1e3 * cpu_since(c0) / done / threads;
+  g.builds = e.list().builds() - builds0;
+  // One more build of the list on the state reached, timed (as the engine does it).
+  std::vector<GridLevel> levels = e.levels();
+  NeighbourList list(e.list().skin_factor());
+  const auto b0 = std::clock();
+  list.build(e.state(), levels, threads);
+  g.build_ms = 1e3 * cpu_since(b0) / threads;
+  g.pairs = list.pairs();
+  g.contacts = contacts(e.state(), list);
+  g.kernels = time_kernels(e.state(), levels, list, threads, repeat);
+  return g;
 }
 
 // Bytes each kernel must read and write at least (arrays × n × 8 B; the list's entries), MB.
@@ -166,24 +201,28 @@ StepBytes step_bytes(std::size_t n, std::size_t pairs, int threads) {
   return b;
 }
 
-void print_breakdown(const Options& o, const SphereState& s, const std::vector<GridLevel>& levels,
-                     const NeighbourList& list, double build_ms) {
-  const KernelTimes k = time_kernels(s, levels, list, o.threads, o.repeat);
-  const DriveTimes d = time_growth(s, o.threads, o.breakdown);
-  const StepBytes b = step_bytes(s.size(), list.pairs(), o.threads);
+void print_breakdown(const Options& o, const SphereState& s) {
+  const GrowthTimes g = time_growth(s, o.threads, o.breakdown, o.repeat);
+  const KernelTimes& k = g.kernels;
+  const StepBytes b = step_bytes(s.size(), g.pairs, o.threads);
   const double calls = static_cast<double>(std::max<long>(k.force.calls, 1));
-  const double per_step_build = build_ms * static_cast<double>(d.builds) / static_cast<double>(o.breakdown);
+  const double build_per_step = g.build_ms * static_cast<double>(g.builds) / static_cast<double>(o.breakdown);
   const double parts_ms = k.force_ms + k.power_ms + k.move_ms;
-  std::printf("{\"breakdown\":{\"n\":%zu,\"threads\":%d,\"force_ms\":%.3f,\"zero_ms\":%.3f,\"pairs_ms\":%.3f,\"wait_ms\":%.3f,"
-              "\"reduce_ms\":%.3f,\"power_ms\":%.3f,\"move_ms\":%.3f,\"kernels_ms\":%.3f,\"growth_step_ms\":%.3f,"
-              "\"growth_steps\":%ld,\"builds\":%ld,\"build_ms\":%.2f,\"build_ms_per_step\":%.3f,",
-              s.size(), o.threads, k.force_ms, 1e3 * k.force.zero / calls, 1e3 * k.force.pairs / calls,
-              1e3 * k.force.wait / calls, 1e3 * k.force.reduce / calls, k.power_ms, k.move_ms, parts_ms, d.step_ms,
-              o.breakdown, d.builds, build_ms, per_step_build);
-  std::printf("\"MB\":{\"zero\":%.1f,\"pairs\":%.1f,\"reduce\":%.1f,\"power\":%.1f,\"move\":%.1f,\"step\":%.1f},"
+  std::printf("{\"breakdown\":{\"n\":%zu,\"threads\":%d,\"pairs_per_sphere\":%.2f,\"contact_share\":%.3f,"
+              "\"pairs_per_second_per_core\":%.3e,\"force_ms\":%.3f,\"zero_ms\":%.3f,\"pairs_ms\":%.3f,"
+              "\"wait_ms\":%.3f,\"reduce_ms\":%.3f,\"power_ms\":%.3f,\"move_ms\":%.3f,\"kernels_ms\":%.3f,",
+              s.size(), o.threads, static_cast<double>(g.pairs) / static_cast<double>(s.size()),
+              static_cast<double>(g.contacts) / static_cast<double>(std::max<std::size_t>(g.pairs, 1)),
+              static_cast<double>(g.pairs) / (1e-3 * k.force_ms) / o.threads, k.force_ms, 1e3 * k.force.zero / calls,
+              1e3 * k.force.pairs / calls, 1e3 * k.force.wait / calls, 1e3 * k.force.reduce / calls, k.power_ms,
+              k.move_ms, parts_ms);
+  std::printf("\"growth_step_cpu_ms\":%.3f,\"growth_step_ms\":%.3f,\"growth_steps\":%ld,\"builds\":%ld,\"build_ms\":%.2f,\"build_ms_per_step\":%.3f,"
+              "\"MB\":{\"zero\":%.1f,\"pairs\":%.1f,\"reduce\":%.1f,\"power\":%.1f,\"move\":%.1f,\"step\":%.1f},"
               "\"GBps\":{\"force\":%.2f,\"power\":%.2f,\"move\":%.2f,\"kernels\":%.2f,\"growth_step\":%.2f}}}\n",
-              b.zero, b.pairs, b.reduce, b.power, b.move, b.step(), b.force() / k.force_ms, b.power / k.power_ms,
-              b.move / k.move_ms, b.step() / parts_ms, b.step() / d.step_ms);
+              g.step_cpu_ms, g.step_ms, o.breakdown, g.builds, g.build_ms, build_per_step, b.zero, b.pairs, b.reduce, b.power,
+              b.move, b.step(), b.force() / k.force_ms, b.power / k.power_ms, b.move / k.move_ms, b.step() / parts_ms,
+              b.step() / g.step_cpu_ms);
+  std::fflush(stdout);
   if (o.stream == 0) return;
   for (int t : {1, o.threads}) {
     const Bandwidth bw = stream_bandwidth(o.stream, t);
@@ -202,6 +241,7 @@ Options parse(int argc, char** argv) {
     else if (k == "--repeat") o.repeat = std::stoi(v);
     else if (k == "--ratio") o.ratio = std::stod(v);
     else if (k == "--target") o.target = std::stod(v);
+    else if (k == "--phi0") o.phi0 = std::stod(v);
     else if (k == "--breakdown") o.breakdown = std::stol(v);
     else if (k == "--stream") o.stream = std::stoul(v);
     else {
@@ -239,5 +279,5 @@ int main(int argc, char** argv) {
               o.n, o.threads, o.ratio, phi, pairs, pairs / static_cast<double>(o.n), 1e3 * secs, pairs / secs,
               pairs / secs / o.threads, 1e3 * build_s, sink / o.repeat);
   std::fflush(stdout);
-  if (o.breakdown > 0) print_breakdown(o, s, levels, list, 1e3 * build_s);
+  if (o.breakdown > 0) print_breakdown(o, s);
 }
