@@ -62,7 +62,10 @@ std::optional<GaussianProcess> fit_process(const std::vector<Evaluation>& done, 
 // The lattice point not yet evaluated of highest expected improvement over the best posterior
 // mean at an evaluation; none once that is below a tenth of the evaluations' typical standard
 // error, the root of the median nugget (what is left to gain is below what RESOS's noise resolves).
-std::optional<Shares> improvement_proposal(const GaussianProcess& gp, const std::vector<Shares>& grid, const std::vector<Evaluation>& done, double unit) {
+// Only points within `radius` percent of the best evaluation compete: with 8–16 evaluations the
+// process's variance far away (a corner: one size alone) is its prior's, not knowledge.
+std::optional<Shares> improvement_proposal(const GaussianProcess& gp, const std::vector<Shares>& grid, const std::vector<Evaluation>& done, double unit, double radius) {
+  const Shares& centre = done[best_index(done)].shares;
   double incumbent = -std::numeric_limits<double>::infinity();
   std::vector<double> se;
   for (const Evaluation& e : done) incumbent = std::max(incumbent, gp(e.shares).mean), se.push_back(e.standard_error);
@@ -71,8 +74,10 @@ std::optional<Shares> improvement_proposal(const GaussianProcess& gp, const std:
   const double floor = 0.1 * std::sqrt(nugget[nugget.size() / 2]);
   std::optional<Shares> best;
   double gain = floor;
-  for (const Shares& s : grid)
-    if (const double ei = expected_improvement(gp(s), incumbent); ei > gain && !evaluated(done, s, unit)) gain = ei, best = s;
+  for (const Shares& s : grid) {
+    if (distance(s, centre) > radius + 1e-9 || evaluated(done, s, unit)) continue;
+    if (const double ei = expected_improvement(gp(s), incumbent); ei > gain) gain = ei, best = s;
+  }
   return best;
 }
 
@@ -154,7 +159,7 @@ class Searcher {
     const auto gp = fit_process(result_.evaluations, space_.total);
     if (!gp) return std::nullopt;
     stage_ = "bayes";
-    return improvement_proposal(*gp, grid_, result_.evaluations, unit_);
+    return improvement_proposal(*gp, grid_, result_.evaluations, unit_, 2 * options_.spread);
   }
 
   const Surrogate& surrogate_;

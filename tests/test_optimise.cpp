@@ -289,3 +289,25 @@ TEST_CASE("optimise: the bayes search finds the optimum of a noisy quadratic and
   CHECK(k.range[1].hi >= 45);
   CHECK_THROWS_WITH_AS(parse_method("kriging"), doctest::Contains("--method kriging"), std::invalid_argument);
 }
+
+TEST_CASE("optimise: the bayes search stays within twice the spread of its best evaluation, and spends nothing on the corners") {
+  const Mixture m = three_components();
+  const ShareSpace space = make_share_space(m, {});
+  SearchOptions o;
+  o.method = Method::bayes;
+  o.evaluations = 14;
+  std::mt19937_64 rng(5);
+  const Shares truth{30, 0, 70};  // a ridge along the fine–coarse edge, kinked at 70 % coarse
+  const auto ridge = [](const Shares& s) { return 0.78 - 0.0011 * std::max(0.0, 70 - s[2]) - 0.0028 * std::max(0.0, s[2] - 70) - 0.0006 * s[1]; };
+  const SearchResult r = search(space, [](const Shares& s) { return bowl(s, {23, 13, 64}, 0.8); }, noisy_estimate(ridge, 1e-3, rng), o);
+  REQUIRE(r.evaluations.size() > 7);
+  for (std::size_t k = 7; k < r.evaluations.size(); ++k) {  // after the first design
+    const Evaluation& e = r.evaluations[k];
+    CHECK(e.stage == "bayes");
+    for (double share : e.shares) CHECK(share < 90);  // one size alone is what the process knew least
+    std::vector<Evaluation> before(r.evaluations.begin(), r.evaluations.begin() + static_cast<std::ptrdiff_t>(k));
+    const auto best = std::max_element(before.begin(), before.end(), [](const Evaluation& a, const Evaluation& b) { return a.density < b.density; });
+    CHECK(distance(e.shares, best->shares) <= 2 * o.spread + 1e-9);
+  }
+  CHECK(distance(r.optimum, truth) <= 6 + 1e-9);
+}
