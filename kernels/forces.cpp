@@ -137,15 +137,19 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   return sums;
 }
 
+void ForceField::zero_output(std::size_t i0, std::size_t i1) {
+  std::fill(fx_.begin() + static_cast<std::ptrdiff_t>(i0), fx_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
+  std::fill(fy_.begin() + static_cast<std::ptrdiff_t>(i0), fy_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
+  std::fill(fz_.begin() + static_cast<std::ptrdiff_t>(i0), fz_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
+  std::fill(km_.begin() + static_cast<std::ptrdiff_t>(i0), km_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
+}
+
 // With one thread the whole output; with more, each thread its share of the blocks thread 0
 // writes (the reduction sets the others).
 void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
   const std::size_t n = fx_.size(), bs = NeighbourList::force_block;
   if (threads == 1) {
-    std::fill(fx_.begin(), fx_.end(), 0.0);
-    std::fill(fy_.begin(), fy_.end(), 0.0);
-    std::fill(fz_.begin(), fz_.end(), 0.0);
-    std::fill(km_.begin(), km_.end(), 0.0);
+    zero_output(0, n);
     return;
   }
   const std::uint8_t* mine = list.touched(0);
@@ -153,10 +157,7 @@ void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
   for (std::size_t b = r.begin; b < r.end; ++b) {
     if (!mine[b]) continue;
     const std::size_t i0 = b * bs, i1 = std::min(n, i0 + bs);
-    std::fill(fx_.begin() + i0, fx_.begin() + i1, 0.0);
-    std::fill(fy_.begin() + i0, fy_.begin() + i1, 0.0);
-    std::fill(fz_.begin() + i0, fz_.begin() + i1, 0.0);
-    std::fill(km_.begin() + i0, km_.begin() + i1, 0.0);
+    zero_output(i0, i1);
   }
 }
 
@@ -200,10 +201,7 @@ void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
       written = true;
     }
     if (!written) {  // no pair reaches these spheres
-      std::fill(fx_.begin() + i0, fx_.begin() + i1, 0.0);
-      std::fill(fy_.begin() + i0, fy_.begin() + i1, 0.0);
-      std::fill(fz_.begin() + i0, fz_.begin() + i1, 0.0);
-      std::fill(km_.begin() + i0, km_.begin() + i1, 0.0);
+      zero_output(i0, i1);
     }
   }
 }

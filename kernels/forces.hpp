@@ -85,6 +85,7 @@ class ForceField {
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
   // Thread t's share of zeroing the output before the pairs.
   void clear_output(const NeighbourList& list, int t, int threads);
+  void zero_output(std::size_t i0, std::size_t i1);  // fx, fy, fz, km over [i0, i1)
   // Thread t's share of the blocks: every other thread's buffer added into the output, in
   // thread order (only the blocks each can have written: NeighbourList::touched).
   void reduce_buffers(const NeighbourList& list, int t, int threads);

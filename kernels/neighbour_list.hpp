@@ -90,9 +90,9 @@ class NeighbourList {
  private:
   // Skins of the level pairs for this build, from how far the last list's spheres moved.
   void adapt_skins(const std::vector<GridLevel>& levels, double scale);
-  // Appends the neighbours j of sphere i (each pair once) within the cutoff.
   // touched_ from the split and the neighbours (after both are built).
   void mark_touched_blocks(int threads);
+  // Appends the neighbours j of sphere i (each pair once) within the cutoff.
   void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                   std::vector<std::int32_t>& out) const;
 
