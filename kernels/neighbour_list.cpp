@@ -212,9 +212,10 @@ void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel
     const GridLevel& level = levels[q];
     const bool same = q == p;
     const int m = level.cells;
-    // Cells within reach of i: the search radius is at most R_i + R_max,q + skin_pq,
-    // so usually 2 cells per dimension, not 3 (and 1 for small spheres in coarse levels).
-    const double reach = scale * (ri + level.r_max + skin[p * nl + q]);
+    // Cells within reach of i: the search radius is at most R_i + R_max,q + skin_pq, at most
+    // two cells' width, so 2–3 cells per dimension (1 for small spheres in coarse levels).
+    const double skin_pq = skin[p * nl + q];
+    const double reach = scale * (ri + level.r_max + skin_pq);
     int lo[3], span[3];
     const double u[3] = {xi, yi, zi};
     for (int a = 0; a < 3; ++a) {
@@ -224,22 +225,31 @@ void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel
     }
     const auto next = [m](int c) { return c + 1 == m ? 0 : c + 1; };
     const int b0 = wrap_any(lo[1], m), c0 = wrap_any(lo[2], m);
+    // Along z a row's cells are consecutive in the cell order, so their members are one run of
+    // `members` (two where the row wraps): one loop per run rather than per cell, same order.
+    const int z_first = std::min(span[2], m - c0);
+    const std::int32_t* start = level.cell_start.data();
     for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
-      for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb))
-        for (int c = 0, cc = c0; c < span[2]; ++c, cc = next(cc)) {
-          const int cell = (ca * m + cb) * m + cc;
-          for (std::int32_t k = level.cell_start[static_cast<std::size_t>(cell)];
-               k < level.cell_start[static_cast<std::size_t>(cell) + 1]; ++k) {
-            const std::int32_t j = level.members[static_cast<std::size_t>(k)];
-            if (same && static_cast<std::size_t>(j) <= i) continue;
-            const double rj = s.radius[static_cast<std::size_t>(j)];
-            const double cut = scale * (ri + rj + skin[p * nl + q]);
-            const double dx = min_image(xi - s.x[static_cast<std::size_t>(j)]);
-            const double dy = min_image(yi - s.y[static_cast<std::size_t>(j)]);
-            const double dz = min_image(zi - s.z[static_cast<std::size_t>(j)]);
-            if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
-          }
-        }
+      for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb)) {
+        const int row = (ca * m + cb) * m;
+        scan_members(s, level, i, same, start[row + c0], start[row + c0 + z_first], skin_pq, out);
+        if (z_first < span[2]) scan_members(s, level, i, same, start[row], start[row + span[2] - z_first], skin_pq, out);
+      }
+  }
+}
+
+void NeighbourList::scan_members(const SphereState& s, const GridLevel& level, std::size_t i, bool same, std::int32_t first,
+                                 std::int32_t last, double skin_pq, std::vector<std::int32_t>& out) const {
+  const double scale = s.scale;
+  const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
+  const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *rad = s.radius.data();
+  for (std::int32_t k = first; k < last; ++k) {
+    const std::int32_t j = level.members[static_cast<std::size_t>(k)];
+    const auto sj = static_cast<std::size_t>(j);
+    if (same && sj <= i) continue;
+    const double cut = scale * (ri + rad[sj] + skin_pq);
+    const double dx = min_image(xi - px[sj]), dy = min_image(yi - py[sj]), dz = min_image(zi - pz[sj]);
+    if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
   }
 }
 

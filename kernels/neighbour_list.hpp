@@ -5,7 +5,7 @@
 // Spheres are binned by radius into levels of factor-2 bands; each level has its own periodic
 // cell grid with cells at least as large as its largest pair cutoff. A pair (i, j) is found once:
 // from the smaller sphere's level looking into its own level (j > i) and every larger level,
-// visiting only the cells within R_i + R_max,q + skin of the sphere (usually 2 per dimension).
+// visiting only the cells within R_i + R_max,q + skin of the sphere (2–3 per dimension).
 // So a size ratio of 1000 costs ~10 levels, not 10^9 cells.
 //
 // Storage is a compressed half list: the neighbours of i are neighbour[offset[i] .. offset[i+1]),
@@ -95,6 +95,9 @@ class NeighbourList {
   // Appends the neighbours j of sphere i (each pair once) within the cutoff.
   void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                   std::vector<std::int32_t>& out) const;
+  // Appends the members [first, last) of `level` within the cutoff of sphere i (j > i in i's own level).
+  void scan_members(const SphereState& s, const GridLevel& level, std::size_t i, bool same, std::int32_t first,
+                    std::int32_t last, double skin_pq, std::vector<std::int32_t>& out) const;
 
   double kappa_;
   std::vector<std::size_t> offset_;

@@ -256,7 +256,12 @@ void conclude(SearchResult& result, const ShareSpace& space, const Surrogate& su
   result.optimum = best.shares, result.density = best.density, result.from_surface = false;
   for (const SurfacePoint& p : region)
     if (!result.from_surface || p.density > result.density) result.optimum = p.shares, result.density = p.density, result.from_surface = true;
-  result.standard_error = std::isfinite(best.standard_error) ? best.standard_error
+  // The best evaluation's SE, floored as the process's nugget is (an SE of R = 2 has one degree
+  // of freedom: two repetitions that agree by chance would report a range of one point).
+  std::vector<double> se;
+  for (const Evaluation& e : result.evaluations) se.push_back(e.standard_error);
+  const double floored = std::sqrt(nuggets(se, 0.0)[best_index(result.evaluations)]);
+  result.standard_error = std::isfinite(best.standard_error) ? floored
                           : result.surface                  ? result.surface->residual
                           : result.process                  ? std::sqrt((*result.process)(result.optimum).variance)
                                                             : 0.0;

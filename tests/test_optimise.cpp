@@ -311,3 +311,37 @@ TEST_CASE("optimise: the bayes search stays within twice the spread of its best 
   }
   CHECK(distance(r.optimum, truth) <= 6 + 1e-9);
 }
+
+TEST_CASE("optimise: the optimum's standard error is floored at half the median one, so chance agreement gives no point range") {
+  const Mixture m = three_components();
+  const ShareSpace space = make_share_space(m, {});
+  SearchResult r;
+  r.steps = 1;
+  const auto add = [&](Shares s, double density, double se) {
+    Evaluation e;
+    e.shares = std::move(s);
+    e.density = density;
+    e.standard_error = se;
+    r.evaluations.push_back(e);
+  };
+  // Too few points for a surface: the optimum is the best evaluation, whose two repetitions
+  // agreed to 10^-6 by chance while the others' SEs are 1–2·10^-3 (median 10^-3).
+  add({30, 10, 60}, 0.8000, 1e-6);
+  add({32, 8, 60}, 0.7997, 1e-3);
+  add({20, 20, 60}, 0.7900, 1e-3);
+  add({40, 0, 60}, 0.7950, 2e-3);
+  conclude(r, space, [](const Shares&) { return 0.7; });
+  CHECK_FALSE(r.from_surface);
+  CHECK(r.density == doctest::Approx(0.8));
+  CHECK(r.standard_error == doctest::Approx(5e-4));  // max(10^-6, 10^-3 / 2)
+  REQUIRE(r.range.size() == 3);
+  CHECK(r.range[0].lo == doctest::Approx(30));  // the second evaluation is within 5·10^-4
+  CHECK(r.range[0].hi == doctest::Approx(32));
+  CHECK(r.range[1].lo == doctest::Approx(8));
+  CHECK(r.range[1].hi == doctest::Approx(10));
+
+  // An SE above the floor is kept as it is.
+  r.evaluations[0].standard_error = 3e-3;
+  conclude(r, space, [](const Shares&) { return 0.7; });
+  CHECK(r.standard_error == doctest::Approx(3e-3));
+}
