@@ -216,6 +216,13 @@ class Parser {
   std::pair<int, std::string> locate(const toml::table& psd_table, const PsdSpec& psd, const std::string& prefix, double d) const;
   void check_number_distribution(const Mixture& m, const toml::array& components) const;
   Component parse_component(const toml::table& t, const std::string& prefix, bool single) const;
+  // The top-level keys other than the components: name, unit, share_basis, classes_per_decade.
+  void parse_header(const toml::table& root, Mixture& m) const;
+  // The [[component]] tables into m.components; the line of each one's share.
+  const toml::array& parse_components(const toml::table& root, Mixture& m, std::vector<int>& share_lines) const;
+  // What holds the components together: shares summing to 100, densities for mass shares,
+  // volume shares and each PSD's discretisation, reported at the key that breaks them.
+  void check_components(const Mixture& m, const toml::array& components, const std::vector<int>& share_lines) const;
 };
 
 struct LawInfo {
@@ -385,6 +392,15 @@ Mixture Parser::parse(std::string_view text) {
   m.source = file_;
   m.name = std::filesystem::path(file_).stem().string();
   check_keys(root, "", {"name", "unit", "share_basis", "classes_per_decade", "component"}, "at the top level");
+  parse_header(root, m);
+  std::vector<int> share_lines;
+  const toml::array& components = parse_components(root, m, share_lines);
+  check_components(m, components, share_lines);
+  check_number_distribution(m, components);
+  return m;
+}
+
+void Parser::parse_header(const toml::table& root, Mixture& m) const {
   if (const toml::node* n = root.get("name")) m.name = string(*n, "name");
   if (const toml::node* n = root.get("unit")) {
     const std::string u = string(*n, "unit");
@@ -401,7 +417,9 @@ Mixture Parser::parse(std::string_view text) {
     if (!ok) fail(line_of(*n), "share_basis", "unknown basis " + in_quotes(*n->value<std::string>()) + " for component shares (known: mass, volume)");
   }
   if (const toml::node* n = root.get("classes_per_decade")) m.classes_per_decade = classes_per_decade(*n, "classes_per_decade");
+}
 
+const toml::array& Parser::parse_components(const toml::table& root, Mixture& m, std::vector<int>& share_lines) const {
   const toml::node* comps = root.get("component");
   if (!comps) fail(1, "component", "the mixture has no components: add at least one [[component]] table");
   const toml::array* arr = comps->as_array();
@@ -409,7 +427,6 @@ Mixture Parser::parse(std::string_view text) {
     fail(line_of(*comps), "component", "expected [[component]] tables, got " + type_name(*comps));
   if (arr->empty()) fail(line_of(*comps), "component", "the mixture has no components");
   const bool single = arr->size() == 1;
-  std::vector<int> share_lines;
   for (std::size_t i = 0; i < arr->size(); ++i) {
     const toml::table& t = *arr->get(i)->as_table();
     const std::string prefix = "component[" + std::to_string(i + 1) + "].";
@@ -419,6 +436,10 @@ Mixture Parser::parse(std::string_view text) {
     share_lines.push_back(s ? line_of(*s) : c.line);
     m.components.push_back(std::move(c));
   }
+  return *arr;
+}
+
+void Parser::check_components(const Mixture& m, const toml::array& components, const std::vector<int>& share_lines) const {
   // Component shares: percent of the mixture, summing to 100.
   double sum = 0.0;
   for (const Component& c : m.components) sum += c.share;
@@ -441,12 +462,10 @@ Mixture Parser::parse(std::string_view text) {
     try {
       (void)component_size_classes(m.components[i], m.classes_per_decade);
     } catch (const std::invalid_argument& e) {
-      const toml::node* psd = arr->get(i)->as_table()->get("psd");
+      const toml::node* psd = components.get(i)->as_table()->get("psd");
       fail(psd ? line_of(*psd) : m.components[i].line, "component[" + std::to_string(i + 1) + "].psd", e.what());
     }
   }
-  check_number_distribution(m, *arr);
-  return m;
 }
 
 // Every class must be representable in the number distribution: a diameter whose weight

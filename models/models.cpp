@@ -247,6 +247,49 @@ double toufar_successive(const Eigen::VectorXd& d, const Eigen::VectorXd& y, con
 
 }  // namespace
 
+namespace {
+
+// The linear-model quantities per class (docs/models.md): CPM's virtual densities β_i and
+// partial densities γ_i, the LPDM's γ_i on the actual eigen-densities, the LMPM's V_T^i.
+struct LinearModels {
+  Eigen::VectorXd beta, cpm_gamma, lpdm_gamma, lmpm_v;
+};
+
+LinearModels linear_models(const Eigen::VectorXd& d, const Eigen::VectorXd& y, const Eigen::VectorXd& phi, double K) {
+  LinearModels m;
+  // CPM: β_i = φ_i (1 + 1/K), the virtual density of a class whose actual density at K is φ_i.
+  m.beta = std::isinf(K) ? phi : Eigen::VectorXd(phi * (1.0 + 1.0 / K));
+  m.cpm_gamma = (linear_model_matrix(d, m.beta, loosening_effect, wall_effect) * y).cwiseInverse();
+  // LPDM: the linear model on the actual eigen-densities.
+  m.lpdm_gamma = (linear_model_matrix(d, phi, loosening_effect, wall_effect) * y).cwiseInverse();
+  // LMPM: V_T^i with a = 1 − f(r), b = 1 − g(r), on specific volumes V_i = 1/φ_i.
+  m.lmpm_v = linear_model_matrix(d, phi, [](double x) { return 1.0 - yu_standish_f(x); }, [](double x) { return 1.0 - yu_standish_g(x); }) * y;
+  return m;
+}
+
+// The per-class table of the results, and the class whose CPM compaction term is largest.
+void add_class_details(const std::vector<ModelClass>& cls, const Eigen::VectorXd& y, const LinearModels& m, ModelResults& r) {
+  const double K = r.compaction_index;
+  r.classes.resize(cls.size());
+  for (std::size_t i = 0; i < cls.size(); ++i) {
+    const auto e = static_cast<Eigen::Index>(i);
+    ClassDetail& c = r.classes[i];
+    c.model_class = cls[i];
+    c.model_class.volume_fraction = y(e);  // normalised
+    c.beta = m.beta(e);
+    c.cpm_gamma = m.cpm_gamma(e);
+    c.lpdm_gamma = m.lpdm_gamma(e);
+    c.lmpm_specific_volume = m.lmpm_v(e);
+    c.cpm_compaction_term = std::isinf(K) ? 0.0 : (y(e) / m.beta(e)) / (1.0 / r.cpm - 1.0 / m.cpm_gamma(e));
+  }
+  r.cpm_largest_term = r.cpm_dominant;
+  if (!std::isinf(K))
+    for (std::size_t i = 0; i < r.classes.size(); ++i)
+      if (r.classes[i].cpm_compaction_term > r.classes[r.cpm_largest_term].cpm_compaction_term) r.cpm_largest_term = i;
+}
+
+}  // namespace
+
 ModelResults evaluate_models(const std::vector<ModelClass>& input, const ModelOptions& options) {
   const double K = options.compaction_index;
   if (std::isnan(K) || !(K > 0.0)) bad("compaction index K = " + str(K) + " must be positive (or inf)");
@@ -264,29 +307,21 @@ ModelResults evaluate_models(const std::vector<ModelClass>& input, const ModelOp
 
   ModelResults r;
   r.compaction_index = K;
-  // CPM: β_i = φ_i (1 + 1/K), the virtual density of a class whose actual density at K is φ_i.
-  const Eigen::VectorXd beta = std::isinf(K) ? phi : Eigen::VectorXd(phi * (1.0 + 1.0 / K));
+  const LinearModels m = linear_models(d, y, phi, K);
   for (Eigen::Index i = 0; i < n; ++i)
-    if (beta(i) >= 1.0)
-      r.warnings.push_back(class_name(cls[static_cast<std::size_t>(i)]) + ": virtual eigen-density β = " + str(beta(i)) +
+    if (m.beta(i) >= 1.0)
+      r.warnings.push_back(class_name(cls[static_cast<std::size_t>(i)]) + ": virtual eigen-density β = " + str(m.beta(i)) +
                            " ≥ 1 (eigen-density " + str(phi(i)) + " too high for K = " + str(K) + ")");
-  const Eigen::VectorXd cpm_gamma = (linear_model_matrix(d, beta, loosening_effect, wall_effect) * y).cwiseInverse();
-  // LPDM: the linear model on the actual eigen-densities.
-  const Eigen::VectorXd lpdm_gamma = (linear_model_matrix(d, phi, loosening_effect, wall_effect) * y).cwiseInverse();
-  // LMPM: V_T^i with a = 1 − f(r), b = 1 − g(r), on specific volumes V_i = 1/φ_i.
-  const Eigen::VectorXd lmpm_v =
-      linear_model_matrix(d, phi, [](double x) { return 1.0 - yu_standish_f(x); }, [](double x) { return 1.0 - yu_standish_g(x); }) * y;
-
   Eigen::Index arg = 0;
-  r.cpm_virtual = cpm_gamma.minCoeff(&arg);
+  r.cpm_virtual = m.cpm_gamma.minCoeff(&arg);
   r.cpm_dominant = static_cast<std::size_t>(arg);
-  r.lpdm = lpdm_gamma.minCoeff(&arg);
+  r.lpdm = m.lpdm_gamma.minCoeff(&arg);
   r.lpdm_dominant = static_cast<std::size_t>(arg);
-  r.lmpm = 1.0 / lmpm_v.maxCoeff(&arg);
+  r.lmpm = 1.0 / m.lmpm_v.maxCoeff(&arg);
   r.lmpm_dominant = static_cast<std::size_t>(arg);
 
-  const std::vector<double> yv(y.data(), y.data() + n), bv(beta.data(), beta.data() + n),
-      gv(cpm_gamma.data(), cpm_gamma.data() + n);
+  const std::vector<double> yv(y.data(), y.data() + n), bv(m.beta.data(), m.beta.data() + n),
+      gv(m.cpm_gamma.data(), m.cpm_gamma.data() + n);
   r.cpm = cpm_packing_density(yv, bv, gv, K);
 
   // Toufar in the order of ModelOptions::toufar_order.
@@ -294,22 +329,7 @@ ModelResults evaluate_models(const std::vector<ModelClass>& input, const ModelOp
   r.toufar = toufar_successive(d, y, phi, fine_first, false);
   r.toufar_modified = toufar_successive(d, y, phi, fine_first, true);
   r.toufar_order = fine_first ? "fine_to_coarse" : "coarse_to_fine";
-
-  r.classes.resize(cls.size());
-  for (Eigen::Index i = 0; i < n; ++i) {
-    ClassDetail& c = r.classes[static_cast<std::size_t>(i)];
-    c.model_class = cls[static_cast<std::size_t>(i)];
-    c.model_class.volume_fraction = y(i);  // normalised
-    c.beta = beta(i);
-    c.cpm_gamma = cpm_gamma(i);
-    c.lpdm_gamma = lpdm_gamma(i);
-    c.lmpm_specific_volume = lmpm_v(i);
-    c.cpm_compaction_term = std::isinf(K) ? 0.0 : (y(i) / beta(i)) / (1.0 / r.cpm - 1.0 / cpm_gamma(i));
-  }
-  r.cpm_largest_term = r.cpm_dominant;
-  if (!std::isinf(K))
-    for (std::size_t i = 0; i < r.classes.size(); ++i)
-      if (r.classes[i].cpm_compaction_term > r.classes[r.cpm_largest_term].cpm_compaction_term) r.cpm_largest_term = i;
+  add_class_details(cls, y, m, r);
   return r;
 }
 
