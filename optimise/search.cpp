@@ -48,12 +48,16 @@ std::optional<Shares> surface_proposal(const ResponseSurface& surface, const std
   return best;
 }
 
-// The process fitted to every evaluation, its nuggets from their standard errors (1e-3 where
-// none is known, R = 1).
-std::optional<GaussianProcess> fit_process(const std::vector<Evaluation>& done, double total) {
+// The evaluations' nuggets from their standard errors (1e-3 where none is known, R = 1).
+std::vector<double> evaluation_nuggets(const std::vector<Evaluation>& done) {
   std::vector<double> se;
   for (const Evaluation& e : done) se.push_back(e.standard_error);
-  const std::vector<double> nugget = nuggets(se, 1e-3);
+  return nuggets(se, 1e-3);
+}
+
+// The process fitted to every evaluation, with their nuggets.
+std::optional<GaussianProcess> fit_process(const std::vector<Evaluation>& done, double total) {
+  const std::vector<double> nugget = evaluation_nuggets(done);
   std::vector<Observation> obs;
   for (std::size_t k = 0; k < done.size(); ++k) obs.push_back({done[k].shares, done[k].density, nugget[k]});
   return fit_gaussian_process(obs, total);
@@ -67,9 +71,8 @@ std::optional<GaussianProcess> fit_process(const std::vector<Evaluation>& done, 
 std::optional<Shares> improvement_proposal(const GaussianProcess& gp, const std::vector<Shares>& grid, const std::vector<Evaluation>& done, double unit, double radius) {
   const Shares& centre = done[best_index(done)].shares;
   double incumbent = -std::numeric_limits<double>::infinity();
-  std::vector<double> se;
-  for (const Evaluation& e : done) incumbent = std::max(incumbent, gp(e.shares).mean), se.push_back(e.standard_error);
-  std::vector<double> nugget = nuggets(se, 1e-3);
+  for (const Evaluation& e : done) incumbent = std::max(incumbent, gp(e.shares).mean);
+  std::vector<double> nugget = evaluation_nuggets(done);
   std::nth_element(nugget.begin(), nugget.begin() + static_cast<std::ptrdiff_t>(nugget.size() / 2), nugget.end());
   const double floor = 0.1 * std::sqrt(nugget[nugget.size() / 2]);
   std::optional<Shares> best;
@@ -258,9 +261,7 @@ void conclude(SearchResult& result, const ShareSpace& space, const Surrogate& su
     if (!result.from_surface || p.density > result.density) result.optimum = p.shares, result.density = p.density, result.from_surface = true;
   // The best evaluation's SE, floored as the process's nugget is (an SE of R = 2 has one degree
   // of freedom: two repetitions that agree by chance would report a range of one point).
-  std::vector<double> se;
-  for (const Evaluation& e : result.evaluations) se.push_back(e.standard_error);
-  const double floored = std::sqrt(nuggets(se, 0.0)[best_index(result.evaluations)]);
+  const double floored = std::sqrt(evaluation_nuggets(result.evaluations)[best_index(result.evaluations)]);
   result.standard_error = std::isfinite(best.standard_error) ? floored
                           : result.surface                  ? result.surface->residual
                           : result.process                  ? std::sqrt((*result.process)(result.optimum).variance)
