@@ -46,6 +46,33 @@ inline int wrap_any(int c, int n) {
   return c < 0 ? c + n : c;
 }
 
+// Sphere i's search of one level: with j > i only in i's own level, and the skin of the pair
+// of levels.
+struct LevelSearch {
+  const SphereState& s;
+  const GridLevel& level;
+  std::size_t i;
+  bool same;
+  double skin;
+};
+
+// Appends the members [first, last) of the level within the cutoff σ_ij + skin of sphere i.
+void scan_members(const LevelSearch& q, std::int32_t first, std::int32_t last, std::vector<std::int32_t>& out) {
+  const SphereState& s = q.s;
+  const double scale = s.scale;
+  const std::size_t i = q.i;
+  const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
+  const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *rad = s.radius.data();
+  for (std::int32_t k = first; k < last; ++k) {
+    const std::int32_t j = q.level.members[static_cast<std::size_t>(k)];
+    const auto sj = static_cast<std::size_t>(j);
+    if (q.same && sj <= i) continue;
+    const double cut = scale * (ri + rad[sj] + q.skin);
+    const double dx = min_image(xi - px[sj]), dy = min_image(yi - py[sj]), dz = min_image(zi - pz[sj]);
+    if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
+  }
+}
+
 }  // namespace
 
 void bin_level(const SphereState& s, GridLevel& level, double scale, double max_skin) {
@@ -229,27 +256,13 @@ void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel
     // `members` (two where the row wraps): one loop per run rather than per cell, same order.
     const int z_first = std::min(span[2], m - c0);
     const std::int32_t* start = level.cell_start.data();
+    const LevelSearch search{s, level, i, same, skin_pq};
     for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
       for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb)) {
         const int row = (ca * m + cb) * m;
-        scan_members(s, level, i, same, start[row + c0], start[row + c0 + z_first], skin_pq, out);
-        if (z_first < span[2]) scan_members(s, level, i, same, start[row], start[row + span[2] - z_first], skin_pq, out);
+        scan_members(search, start[row + c0], start[row + c0 + z_first], out);
+        if (z_first < span[2]) scan_members(search, start[row], start[row + span[2] - z_first], out);
       }
-  }
-}
-
-void NeighbourList::scan_members(const SphereState& s, const GridLevel& level, std::size_t i, bool same, std::int32_t first,
-                                 std::int32_t last, double skin_pq, std::vector<std::int32_t>& out) const {
-  const double scale = s.scale;
-  const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
-  const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *rad = s.radius.data();
-  for (std::int32_t k = first; k < last; ++k) {
-    const std::int32_t j = level.members[static_cast<std::size_t>(k)];
-    const auto sj = static_cast<std::size_t>(j);
-    if (same && sj <= i) continue;
-    const double cut = scale * (ri + rad[sj] + skin_pq);
-    const double dx = min_image(xi - px[sj]), dy = min_image(yi - py[sj]), dz = min_image(zi - pz[sj]);
-    if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
   }
 }
 

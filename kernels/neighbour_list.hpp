@@ -95,9 +95,6 @@ class NeighbourList {
   // Appends the neighbours j of sphere i (each pair once) within the cutoff.
   void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                   std::vector<std::int32_t>& out) const;
-  // Appends the members [first, last) of `level` within the cutoff of sphere i (j > i in i's own level).
-  void scan_members(const SphereState& s, const GridLevel& level, std::size_t i, bool same, std::int32_t first,
-                    std::int32_t last, double skin_pq, std::vector<std::int32_t>& out) const;
 
   double kappa_;
   std::vector<std::size_t> offset_;
