@@ -20,7 +20,7 @@ std::vector<Error> group(const char* name) {
   return out;
 }
 
-// "0.5 to 2.3" over a group (one figure when they agree).
+// "0.6 to 2.4" over a group (one figure when they agree).
 std::string range_text(const std::vector<Error>& g) {
   const auto [lo, hi] = std::minmax_element(g.begin(), g.end(), [](const Error& a, const Error& b) { return a.points < b.points; });
   if (lo->points == hi->points) return points_text(lo->points);
