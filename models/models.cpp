@@ -245,10 +245,6 @@ double toufar_successive(const Eigen::VectorXd& d, const Eigen::VectorXd& y, con
   return phi_c;
 }
 
-}  // namespace
-
-namespace {
-
 // The linear-model quantities per class (docs/models.md): CPM's virtual densities β_i and
 // partial densities γ_i, the LPDM's γ_i on the actual eigen-densities, the LMPM's V_T^i.
 struct LinearModels {
