@@ -149,13 +149,16 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   offset_.assign(n + 1, 0);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
-    auto& out = local_[chunk];
+    // The chunk's list is filled on this thread's stack: the vectors of neighbouring chunks,
+    // which the other threads fill, share cache lines with it (false sharing at each append).
+    std::vector<std::int32_t> out = std::move(local_[chunk]);
     out.clear();
     for (std::size_t i = chunk * kBuildChunk; i < std::min(n, (chunk + 1) * kBuildChunk); ++i) {
       const std::size_t before = out.size();
       find_pairs(s, levels, i, out);
       offset_[i + 1] = out.size() - before;
     }
+    local_[chunk] = std::move(out);
   }
   for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
   neighbour_.resize(offset_[n]);
