@@ -40,6 +40,9 @@ namespace {
 constexpr double kSparseEntries = 0.25;
 // Spheres per chunk of the list build's dynamic schedule.
 constexpr std::size_t kBuildChunk = 512;
+// Cost of visiting one z-run of cells in a level search, in candidates tested (about 26 ns
+// against 3.8 ns, fitted to two builds of the same state at size ratio 1000).
+constexpr double kRunCost = 7.0;
 
 inline int wrap_any(int c, int n) {
   c %= n;
@@ -134,6 +137,7 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
     for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
     bin_level(s, levels[q], s.scale, widest);
   }
+  choose_search_sides(levels, s.scale);
   // Level of each sphere index (levels are contiguous ranges).
   level_of_.resize(n);
   for (std::size_t q = 0; q < nl; ++q)
@@ -231,41 +235,66 @@ void NeighbourList::adapt_skins(const std::vector<GridLevel>& levels, double sca
   tripped_ = false;
 }
 
+void NeighbourList::choose_search_sides(const std::vector<GridLevel>& levels, double scale) {
+  // Expected work of one sphere's search of level L: v² z-runs and v³·n_L/m_L³ candidates, with
+  // v = min(m_L, b·m_L + 1) the cells per dimension an interval of b = 2·reach overlaps.
+  // A z-run costs about kRunCost candidates (the cell_start loads and the call).
+  const std::size_t nl = levels.size();
+  const auto search_cost = [&](const GridLevel& level, double box) {
+    const double m = level.cells;
+    const double v = std::min(m, box * m + 1.0);
+    const double count = static_cast<double>(level.end - level.begin);
+    return kRunCost * v * v + v * v * v * count / (m * m * m);
+  };
+  level_count_ = nl;
+  from_larger_.assign(nl * nl, 0);
+  for (std::size_t p = 0; p < nl; ++p)
+    for (std::size_t q = p + 1; q < nl; ++q) {
+      const double box = 2.0 * scale * (levels[p].r_max + levels[q].r_max + skin_[p * nl + q]);
+      const double n_p = static_cast<double>(levels[p].end - levels[p].begin);
+      const double n_q = static_cast<double>(levels[q].end - levels[q].begin);
+      from_larger_[p * nl + q] = n_q * search_cost(levels[p], box) < n_p * search_cost(levels[q], box);
+    }
+}
+
+void NeighbourList::search_level(const SphereState& s, const GridLevel& level, std::size_t i, bool same,
+                                 double skin, std::vector<std::int32_t>& out) const {
+  const int m = level.cells;
+  // Cells within reach of i: R_i + R_max of the level + the skin of the pair of levels.
+  const double reach = s.scale * (s.radius[i] + level.r_max + skin);
+  int lo[3], span[3];
+  const double u[3] = {s.x[i], s.y[i], s.z[i]};
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = static_cast<int>(std::floor((u[a] - reach) * m));
+    const int hi = static_cast<int>(std::floor((u[a] + reach) * m));
+    span[a] = std::min(hi - lo[a] + 1, m);
+  }
+  const auto next = [m](int c) { return c + 1 == m ? 0 : c + 1; };
+  const int b0 = wrap_any(lo[1], m), c0 = wrap_any(lo[2], m);
+  // Along z a row's cells are consecutive in the cell order, so their members are one run of
+  // `members` (two where the row wraps): one loop per run rather than per cell, same order.
+  const int z_first = std::min(span[2], m - c0);
+  const std::int32_t* start = level.cell_start.data();
+  const LevelSearch search{s, level, i, same, skin};
+  for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
+    for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb)) {
+      const int row = (ca * m + cb) * m;
+      scan_members(search, start[row + c0], start[row + c0 + z_first], out);
+      if (z_first < span[2]) scan_members(search, start[row], start[row + span[2] - z_first], out);
+    }
+}
+
 void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                                std::vector<std::int32_t>& out) const {
+  // Sphere i of level p searches its own level (j > i), each smaller level q whose pairs with
+  // p are found from the larger side, and each larger level q whose pairs are found from the
+  // smaller side: every pair once.
   const std::size_t nl = levels.size();
-  const double scale = s.scale;
-  const double* skin = skin_.data();
-  const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
   const std::size_t p = static_cast<std::size_t>(level_of_[i]);
-  for (std::size_t q = p; q < nl; ++q) {
-    const GridLevel& level = levels[q];
-    const bool same = q == p;
-    const int m = level.cells;
-    // Cells within reach of i: the search radius is at most R_i + R_max,q + skin_pq, at most
-    // two cells' width, so 2–3 cells per dimension (1 for small spheres in coarse levels).
-    const double skin_pq = skin[p * nl + q];
-    const double reach = scale * (ri + level.r_max + skin_pq);
-    int lo[3], span[3];
-    const double u[3] = {xi, yi, zi};
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = static_cast<int>(std::floor((u[a] - reach) * m));
-      const int hi = static_cast<int>(std::floor((u[a] + reach) * m));
-      span[a] = std::min(hi - lo[a] + 1, m);
-    }
-    const auto next = [m](int c) { return c + 1 == m ? 0 : c + 1; };
-    const int b0 = wrap_any(lo[1], m), c0 = wrap_any(lo[2], m);
-    // Along z a row's cells are consecutive in the cell order, so their members are one run of
-    // `members` (two where the row wraps): one loop per run rather than per cell, same order.
-    const int z_first = std::min(span[2], m - c0);
-    const std::int32_t* start = level.cell_start.data();
-    const LevelSearch search{s, level, i, same, skin_pq};
-    for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
-      for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb)) {
-        const int row = (ca * m + cb) * m;
-        scan_members(search, start[row + c0], start[row + c0 + z_first], out);
-        if (z_first < span[2]) scan_members(search, start[row], start[row + span[2] - z_first], out);
-      }
+  for (std::size_t q = 0; q < nl; ++q) {
+    const std::size_t lo = std::min(p, q), hi = std::max(p, q);
+    if (q != p && (from_larger_[lo * nl + hi] != 0) != (q < p)) continue;
+    search_level(s, levels[q], i, q == p, skin_[lo * nl + hi], out);
   }
 }
 

@@ -3,19 +3,22 @@
 // docs/engine.md, "Neighbour search").
 //
 // Spheres are binned by radius into levels of factor-2 bands; each level has its own periodic
-// cell grid with cells at least as large as its largest pair cutoff. A pair (i, j) is found once:
-// from the smaller sphere's level looking into its own level (j > i) and every larger level,
-// visiting only the cells within R_i + R_max,q + skin of the sphere (2–3 per dimension).
-// So a size ratio of 1000 costs ~10 levels, not 10^9 cells.
+// cell grid with cells at least as large as its largest pair cutoff. A pair (i, j) is found
+// once: within a level from the lower index (j > i); between levels p < q from whichever side
+// costs less, the spheres of p searching q's grid (2–3 cells per dimension around a ball of
+// about one large radius) or those of q searching p's finer grid (many cells, in a box that
+// hugs the large sphere), visiting only the cells within R_i + R_max + skin of the searching
+// sphere. So a size ratio of 1000 costs ~10 levels, not 10^9 cells.
 //
 // Storage is a compressed half list: the neighbours of i are neighbour[offset[i] .. offset[i+1]),
-// each pair once. The pair cutoff is σ_ij + skin_pq with σ_ij = R_i + R_j and a skin per pair
-// of levels p ≤ q, starting at 2κ·R_min,p: a skin tied to the smaller sphere keeps a large
-// sphere's list to the small spheres near its surface. When a list lasts fewer than 8 steps,
-// every pair of levels that used half its skin widens it to what 8 steps at the speed seen
-// need (at least doubling), up to a cap set by list length: the larger level's own skin, 2×
-// the smaller's (8× for levels of < 5 % volume), or for a sparse level the skin that adds at
-// most 0.25 entries per sphere. Skins shrink back once rebuilds are rare.
+// each pair once, in the row of the sphere that searched. The pair cutoff is σ_ij + skin_pq
+// with σ_ij = R_i + R_j and a skin per pair of levels p ≤ q, starting at 2κ·R_min,p: a skin
+// tied to the smaller sphere keeps a large sphere's list to the small spheres near its
+// surface. When a list lasts fewer than 8 steps, every pair of levels that used half its skin
+// widens it to what 8 steps at the speed seen need (at least doubling), up to a cap set by
+// list length: the larger level's own skin, 2× the smaller's (8× for levels of < 5 % volume),
+// or for a sparse level the skin that adds at most 0.25 entries per sphere. Skins shrink back
+// once rebuilds are rare.
 //
 // Rebuild rule: a pair of levels p ≤ q can have missed a contact only once
 // D_p + D_q + Δscale·(r_max,p + r_max,q) ≥ scale_b·skin_pq, with D the largest displacement
@@ -85,6 +88,8 @@ class NeighbourList {
   // neighbour; a superset is safe): the blocks of its force buffer it can write.
   const std::uint8_t* touched(int t) const { return touched_.data() + static_cast<std::size_t>(t) * blocks(); }
   long builds() const { return builds_; }
+  // Whether the last build found the pairs of levels p < q from level q's side.
+  bool found_from_larger(std::size_t p, std::size_t q) const { return from_larger_[p * level_count_ + q] != 0; }
   double skin_factor() const { return kappa_; }
 
  private:
@@ -92,9 +97,16 @@ class NeighbourList {
   void adapt_skins(const std::vector<GridLevel>& levels, double scale);
   // touched_ from the split and the neighbours (after both are built).
   void mark_touched_blocks(int threads);
+  // For each pair of levels p < q, whether its pairs are found from level q's spheres
+  // searching level p's grid (1) or the other way round (0): the side with fewer expected
+  // candidates and cell runs.
+  void choose_search_sides(const std::vector<GridLevel>& levels, double scale);
   // Appends the neighbours j of sphere i (each pair once) within the cutoff.
   void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                   std::vector<std::int32_t>& out) const;
+  // Appends the members j of one level within σ_ij + skin of sphere i (j > i if `same`).
+  void search_level(const SphereState& s, const GridLevel& level, std::size_t i, bool same, double skin,
+                    std::vector<std::int32_t>& out) const;
 
   double kappa_;
   std::vector<std::size_t> offset_;
@@ -106,6 +118,8 @@ class NeighbourList {
   std::vector<int> level_of_;                       // scratch of build()
   std::vector<std::vector<std::int32_t>> local_;
   std::vector<double> skin_;            // skin of level pair (p, q), p ≤ q, caller's radius units
+  std::vector<std::uint8_t> from_larger_;  // level pair (p, q), p < q: found from q's side
+  std::size_t level_count_ = 0;
   long steps_ = 0;                      // steps since the last build
   std::vector<double> moved_;           // D_p + D_q + growth of each level pair at the last check
   bool tripped_ = false;                // the list ran out (as opposed to a forced build)

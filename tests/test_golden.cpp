@@ -1,6 +1,7 @@
 // Behaviour kept through refactoring: fixed seeds give the packings and the estimate recorded,
 // to the last bit: the four packings re-recorded for the warm-started refinement (issue 15),
-// the estimate (fast preset, no refinement) as at commit a1dd5a2. The bits
+// the mixed ones and the estimate again when pairs of levels began to be searched from the
+// larger side (the forces' summation order changed; docs/experiments.md, 2026-12-18). The bits
 // depend on the build: whether the compiler contracts a·b + c into FMA instructions and how wide
 // it vectorises (omp simd reductions), so there are two sets: native Release builds on an FMA
 // machine, and portable Release builds (RESOS_NATIVE=OFF; scripts/test.sh runs one). The
@@ -112,7 +113,7 @@ TEST_CASE("golden: monodisperse 10^4, standard preset, seed 1" * doctest::skip(s
 
 TEST_CASE("golden: log-normal 0.3 10^4, standard preset, seed 2" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(lognormal(10000, 0.3, 7), standard(2));
-  check_golden(p, {0x1.5475d5e513a92p-1, 3172, 0xe9b3af816ae65f30ULL}, {0x1.545f7771dda6fp-1, 3475, 0xa2473e5e7abb0ca0ULL});
+  check_golden(p, {0x1.547df4d926e34p-1, 3405, 0xce1e658bc8f013caULL}, {0x1.545da4f72f9a6p-1, 3984, 0x88cae947b22f94d7ULL});
 }
 
 TEST_CASE("golden: size ratio 1000 (log-uniform) 2·10^4, standard preset, seed 3" * doctest::skip(sanitize_build)) {
@@ -131,7 +132,7 @@ TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0
   const FractionSetup& f1 = *setup.nonempty().front();
   const FractionSample sample = make_fraction_sample(psd, f1, o.n, sampling_offset(1, 0, f1.index));
   const auto p = kernels::pack(sample.diameter, standard(packing_seed(1, 0, f1.index)));
-  check_golden(p, {0x1.71500309d57cap-1, 4680, 0xba574c07569e8a28ULL}, {0x1.71f9d58fc5e5bp-1, 5150, 0xf97e3981577a7c1dULL});
+  check_golden(p, {0x1.71ce9af8a810ep-1, 5396, 0x2413ce9aa68cbb4aULL}, {0x1.724b754b0aaddp-1, 5349, 0xff23873d5da78717ULL});
 }
 
 TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, one thread)" * doctest::skip(sanitize_build)) {
@@ -154,8 +155,8 @@ TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, o
   char line[120];
   std::snprintf(line, sizeof line, "{%a, 0x%016llxULL}", mean, static_cast<unsigned long long>(h));
   CAPTURE(line);
-  const double golden_mean = fma_build ? 0x1.e530911a9fa8bp-1 : 0x1.e5a3c62e7dc5cp-1;
-  const std::uint64_t golden_hash = fma_build ? 0xfb5f0013198a6618ULL : 0x14c7686223779e25ULL;
+  const double golden_mean = fma_build ? 0x1.e63b6b8547498p-1 : 0x1.e619cdbd6ea4dp-1;
+  const std::uint64_t golden_hash = fma_build ? 0xc9a0cf20151592d5ULL : 0x91da60e056a6f077ULL;
   CHECK(mean == golden_mean);
   CHECK(h == golden_hash);
 }

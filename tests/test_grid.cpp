@@ -208,8 +208,17 @@ TEST_CASE("grid: every pair found across levels, size ratio 1000, against brute 
     compare_with_brute_force(s, kappa, 1);
   }
   const SphereState s = random_state(r, scale, 23);
-  const auto levels = make_levels(s.radius);
+  std::vector<GridLevel> levels = make_levels(s.radius);
   CHECK(levels.size() >= 8);
+  // The brute-force comparisons above cover both search sides: some pairs of levels are
+  // searched from the smaller spheres, some from the larger.
+  NeighbourList list(0.2);
+  list.build(s, levels, 1);
+  int from_larger = 0, from_smaller = 0;
+  for (std::size_t p = 0; p < levels.size(); ++p)
+    for (std::size_t q = p + 1; q < levels.size(); ++q) (list.found_from_larger(p, q) ? from_larger : from_smaller) += 1;
+  CHECK(from_larger > 0);
+  CHECK(from_smaller > 0);
 }
 
 TEST_CASE("grid: one large sphere among many small, and levels with 1 and 2 cells") {
@@ -223,6 +232,8 @@ TEST_CASE("grid: one large sphere among many small, and levels with 1 and 2 cell
     NeighbourList list(0.2);
     list.build(s, levels, 1);
     CHECK(levels.back().cells <= 2);
+    // One sphere searching the small level's grid costs less than 1200 searching its cell.
+    CHECK(list.found_from_larger(0, levels.size() - 1));
   }
   // Two large ones with R_i + R_j just below 1/2 (d_max/L ≈ 0.49): 1 cell per dimension.
   std::vector<double> r2(800, 0.01);
