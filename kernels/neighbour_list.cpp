@@ -40,8 +40,9 @@ namespace {
 constexpr double kSparseEntries = 0.25;
 // Spheres per chunk of the list build's dynamic schedule.
 constexpr std::size_t kBuildChunk = 512;
-// Cost of visiting one z-run of cells in a level search, in candidates tested (about 26 ns
-// against 3.8 ns, fitted to two builds of the same state at size ratio 1000).
+// Cost of visiting one z-run of cells in a level search, in candidates tested: one state at
+// size ratio 1000 built in the same 28 ms from either side, 2.2 M candidates and 0.75 M runs
+// against 1.0 M and 0.91 M, gives about 26 ns per run against 3.8 ns per candidate.
 constexpr double kRunCost = 7.0;
 
 inline int wrap_any(int c, int n) {
@@ -74,6 +75,27 @@ void scan_members(const LevelSearch& q, std::int32_t first, std::int32_t last, s
     const double dx = min_image(xi - px[sj]), dy = min_image(yi - py[sj]), dz = min_image(zi - pz[sj]);
     if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
   }
+}
+
+// Runs fill(i, out) for every sphere i < n, in chunks of kBuildChunk spheres handed out
+// dynamically (small spheres search every larger level, large ones few: equal sphere counts
+// per thread would leave one waiting), each chunk into its own list; a list that the caller
+// joins in chunk order is the same whichever thread did which chunk. Lists keep their
+// capacity from build to build. Returns the number of chunks.
+template <class Fill>
+std::size_t fill_chunks(std::size_t n, int threads, std::vector<std::vector<std::int32_t>>& lists, Fill fill) {
+  const std::size_t chunks = (n + kBuildChunk - 1) / kBuildChunk;
+  lists.resize(std::max(lists.size(), chunks));
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
+    // Filled on this thread's stack: the vectors of neighbouring chunks, which the other
+    // threads fill, share cache lines with it (false sharing at each append).
+    std::vector<std::int32_t> out = std::move(lists[chunk]);
+    out.clear();
+    for (std::size_t i = chunk * kBuildChunk; i < std::min(n, (chunk + 1) * kBuildChunk); ++i) fill(i, out);
+    lists[chunk] = std::move(out);
+  }
+  return chunks;
 }
 
 }  // namespace
@@ -143,27 +165,14 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   for (std::size_t q = 0; q < nl; ++q)
     for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) level_of_[i] = static_cast<int>(q);
 
-  // Chunks of spheres handed out dynamically (small spheres search every larger level, large
-  // ones only their own: equal sphere counts would leave one thread waiting), each into its own
-  // list, concatenated in chunk order: the list is the same whichever thread did which chunk.
-  // Chunk lists keep their capacity from build to build.
-  const std::size_t chunks = (n + kBuildChunk - 1) / kBuildChunk;
-  local_.resize(chunks);
+  collect_partners(s, levels, threads);
   // Counts go straight into offset_[i + 1], summed to offsets below (no scratch array).
   offset_.assign(n + 1, 0);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
-    // The chunk's list is filled on this thread's stack: the vectors of neighbouring chunks,
-    // which the other threads fill, share cache lines with it (false sharing at each append).
-    std::vector<std::int32_t> out = std::move(local_[chunk]);
-    out.clear();
-    for (std::size_t i = chunk * kBuildChunk; i < std::min(n, (chunk + 1) * kBuildChunk); ++i) {
-      const std::size_t before = out.size();
-      find_pairs(s, levels, i, out);
-      offset_[i + 1] = out.size() - before;
-    }
-    local_[chunk] = std::move(out);
-  }
+  const std::size_t chunks = fill_chunks(n, threads, local_, [&](std::size_t i, std::vector<std::int32_t>& out) {
+    const std::size_t before = out.size();
+    find_pairs(s, levels, i, out);
+    offset_[i + 1] = out.size() - before;
+  });
   for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
   neighbour_.resize(offset_[n]);
 #pragma omp parallel for schedule(static) num_threads(threads)
@@ -284,17 +293,62 @@ void NeighbourList::search_level(const SphereState& s, const GridLevel& level, s
     }
 }
 
+void NeighbourList::collect_partners(const SphereState& s, const std::vector<GridLevel>& levels, int threads) {
+  // The larger spheres' searches, each sphere i written as the marker −(i + 1) followed by the
+  // smaller neighbours it found; then turned around into each smaller sphere's partners, in
+  // ascending index (the order of the markers), so that every pair stays in the smaller
+  // sphere's row and the force kernel's memory order is the same whichever side searched.
+  const std::size_t n = s.size(), nl = levels.size();
+  partner_start_.clear();
+  partner_.clear();
+  std::vector<char> searches(nl, 0);  // level q searches some smaller level
+  for (std::size_t p = 0; p < nl; ++p)
+    for (std::size_t q = p + 1; q < nl; ++q) searches[q] = searches[q] || from_larger_[p * nl + q];
+  if (std::find(searches.begin(), searches.end(), 1) == searches.end()) return;
+  const std::size_t chunks = fill_chunks(n, threads, found_, [&](std::size_t i, std::vector<std::int32_t>& out) {
+    const std::size_t q = static_cast<std::size_t>(level_of_[i]);
+    if (!searches[q]) return;
+    out.push_back(-static_cast<std::int32_t>(i) - 1);
+    for (std::size_t p = 0; p < q; ++p)
+      if (from_larger_[p * nl + q]) search_level(s, levels[p], i, false, skin_[p * nl + q], out);
+  });
+  // Counting sort by the smaller sphere: partner_start_[j] ends as the first of j's partners.
+  partner_start_.assign(n + 1, 0);
+  for (std::size_t c = 0; c < chunks; ++c)
+    for (const std::int32_t j : found_[c])
+      if (j >= 0) ++partner_start_[static_cast<std::size_t>(j) + 1];
+  for (std::size_t j = 0; j < n; ++j) partner_start_[j + 1] += partner_start_[j];
+  partner_.resize(static_cast<std::size_t>(partner_start_[n]));
+  std::int32_t owner = 0;
+  for (std::size_t c = 0; c < chunks; ++c)
+    for (const std::int32_t j : found_[c]) {
+      if (j < 0) owner = -j - 1;
+      else partner_[static_cast<std::size_t>(partner_start_[static_cast<std::size_t>(j)]++)] = owner;
+    }
+  for (std::size_t j = n; j > 0; --j) partner_start_[j] = partner_start_[j - 1];  // back to starts
+  partner_start_[0] = 0;
+}
+
 void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                                std::vector<std::int32_t>& out) const {
-  // Sphere i of level p searches its own level (j > i), each smaller level q whose pairs with
-  // p are found from the larger side, and each larger level q whose pairs are found from the
-  // smaller side: every pair once.
+  // Sphere i of level p searches its own level (j > i) and each larger level q whose pairs
+  // with p are found from the smaller side; for the others it takes the partners the spheres
+  // of q found (ascending, so level by level). Every pair once, in the smaller sphere's row.
   const std::size_t nl = levels.size();
   const std::size_t p = static_cast<std::size_t>(level_of_[i]);
-  for (std::size_t q = 0; q < nl; ++q) {
-    const std::size_t lo = std::min(p, q), hi = std::max(p, q);
-    if (q != p && (from_larger_[lo * nl + hi] != 0) != (q < p)) continue;
-    search_level(s, levels[q], i, q == p, skin_[lo * nl + hi], out);
+  const std::int32_t* partner = partner_.data();
+  const std::int32_t* partner_end = partner;
+  if (!partner_start_.empty()) {
+    partner += partner_start_[i];
+    partner_end = partner_.data() + partner_start_[i + 1];
+  }
+  for (std::size_t q = p; q < nl; ++q) {
+    if (q > p && from_larger_[p * nl + q]) {
+      const auto last = static_cast<std::int32_t>(levels[q].end);
+      while (partner < partner_end && *partner < last) out.push_back(*partner++);
+      continue;
+    }
+    search_level(s, levels[q], i, q == p, skin_[p * nl + q], out);
   }
 }
 

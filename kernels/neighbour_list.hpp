@@ -11,7 +11,9 @@
 // sphere. So a size ratio of 1000 costs ~10 levels, not 10^9 cells.
 //
 // Storage is a compressed half list: the neighbours of i are neighbour[offset[i] .. offset[i+1]),
-// each pair once, in the row of the sphere that searched. The pair cutoff is σ_ij + skin_pq
+// each pair once, in the row of the lower index (the smaller sphere's level, or i < j within
+// a level), whichever side found it; a row lists its levels in ascending order, a level's
+// pairs found from the larger side in ascending index. The pair cutoff is σ_ij + skin_pq
 // with σ_ij = R_i + R_j and a skin per pair of levels p ≤ q, starting at 2κ·R_min,p: a skin
 // tied to the smaller sphere keeps a large sphere's list to the small spheres near its
 // surface. When a list lasts fewer than 8 steps, every pair of levels that used half its skin
@@ -101,6 +103,9 @@ class NeighbourList {
   // searching level p's grid (1) or the other way round (0): the side with fewer expected
   // candidates and cell runs.
   void choose_search_sides(const std::vector<GridLevel>& levels, double scale);
+  // The pairs of the level pairs searched from the larger side, as each smaller sphere's
+  // partners (partner_start_, partner_); empty when every pair is searched from the smaller.
+  void collect_partners(const SphereState& s, const std::vector<GridLevel>& levels, int threads);
   // Appends the neighbours j of sphere i (each pair once) within the cutoff.
   void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
                   std::vector<std::int32_t>& out) const;
@@ -116,7 +121,8 @@ class NeighbourList {
   std::vector<float> x_ref_, y_ref_, z_ref_;
   double scale_ref_ = 0;
   std::vector<int> level_of_;                       // scratch of build()
-  std::vector<std::vector<std::int32_t>> local_;
+  std::vector<std::vector<std::int32_t>> local_, found_;  // per-chunk lists of build()
+  std::vector<std::int32_t> partner_start_, partner_;     // larger partners of each sphere
   std::vector<double> skin_;            // skin of level pair (p, q), p ≤ q, caller's radius units
   std::vector<std::uint8_t> from_larger_;  // level pair (p, q), p < q: found from q's side
   std::size_t level_count_ = 0;
