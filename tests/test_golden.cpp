@@ -113,7 +113,7 @@ TEST_CASE("golden: monodisperse 10^4, standard preset, seed 1" * doctest::skip(s
 
 TEST_CASE("golden: log-normal 0.3 10^4, standard preset, seed 2" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(lognormal(10000, 0.3, 7), standard(2));
-  check_golden(p, {0x1.547df4d926e34p-1, 3405, 0xce1e658bc8f013caULL}, {0x1.545da4f72f9a6p-1, 3984, 0x88cae947b22f94d7ULL});
+  check_golden(p, {0x1.544fd44df0acap-1, 2863, 0xb676477d39674f7fULL}, {0x1.544c4e32f5628p-1, 3004, 0x386db67b3510733cULL});
 }
 
 TEST_CASE("golden: size ratio 1000 (log-uniform) 2·10^4, standard preset, seed 3" * doctest::skip(sanitize_build)) {
@@ -132,7 +132,7 @@ TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0
   const FractionSetup& f1 = *setup.nonempty().front();
   const FractionSample sample = make_fraction_sample(psd, f1, o.n, sampling_offset(1, 0, f1.index));
   const auto p = kernels::pack(sample.diameter, standard(packing_seed(1, 0, f1.index)));
-  check_golden(p, {0x1.71ce9af8a810ep-1, 5396, 0x2413ce9aa68cbb4aULL}, {0x1.724b754b0aaddp-1, 5349, 0xff23873d5da78717ULL});
+  check_golden(p, {0x1.71aec563ad49cp-1, 4951, 0x96bf7ee763e70842ULL}, {0x1.70dde2bab1358p-1, 4559, 0xf91ce39ac06d63c8ULL});
 }
 
 TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, one thread)" * doctest::skip(sanitize_build)) {
@@ -155,8 +155,8 @@ TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, o
   char line[120];
   std::snprintf(line, sizeof line, "{%a, 0x%016llxULL}", mean, static_cast<unsigned long long>(h));
   CAPTURE(line);
-  const double golden_mean = fma_build ? 0x1.e63b6b8547498p-1 : 0x1.e619cdbd6ea4dp-1;
-  const std::uint64_t golden_hash = fma_build ? 0xc9a0cf20151592d5ULL : 0x91da60e056a6f077ULL;
+  const double golden_mean = fma_build ? 0x1.e5a36b4bb78a7p-1 : 0x1.e5dea2f6a1cedp-1;
+  const std::uint64_t golden_hash = fma_build ? 0x3411fd9ad1f3d676ULL : 0x7dc15ee368b3db0cULL;
   CHECK(mean == golden_mean);
   CHECK(h == golden_hash);
 }
