@@ -208,12 +208,13 @@ TEST_CASE("grid: every pair found across levels, size ratio 1000, against brute 
     compare_with_brute_force(s, kappa, 1);
   }
   const SphereState s = random_state(r, scale, 23);
-  std::vector<GridLevel> levels = make_levels(s.radius);
-  CHECK(levels.size() >= 8);
-  // The brute-force comparisons above cover both search sides: some pairs of levels are
-  // searched from the smaller spheres, some from the larger.
+  CHECK(make_levels(s.radius).size() >= 8);
+  // The state compared above (seed 22, κ = 0.2) uses both search sides: some pairs of levels
+  // are searched from the smaller spheres, some from the larger.
+  const SphereState compared = random_state(r, scale, 22);
+  std::vector<GridLevel> levels = make_levels(compared.radius);
   NeighbourList list(0.2);
-  list.build(s, levels, 1);
+  list.build(compared, levels, 1);
   int from_larger = 0, from_smaller = 0;
   for (std::size_t p = 0; p < levels.size(); ++p)
     for (std::size_t q = p + 1; q < levels.size(); ++q) (list.found_from_larger(p, q) ? from_larger : from_smaller) += 1;
