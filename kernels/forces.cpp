@@ -19,6 +19,47 @@ double thread_cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// One block of the half list's pairs in flight: each pair's owner i with its centre and radius
+// (copied along the row, so that the pair law gathers only the neighbours j), and the force on
+// the owner and the contact stiffness of each pair, from the law (phase 1) to the scatter (phase 2).
+struct PairBlock {
+  static constexpr std::size_t size = 512;
+  static constexpr std::size_t pad = 16;  // rows are written this many entries at a time
+  alignas(64) std::int32_t owner[size + pad];
+  alignas(64) double ox[size + pad], oy[size + pad], oz[size + pad], orad[size + pad];
+  alignas(64) double px[size], py[size], pz[size], pk[size];
+  std::size_t first = 0;  // the block's first pair in the list
+  std::size_t m = 0;      // pairs in the block
+};
+
+// The owners of pairs [b.first, b.first + b.m), from `owner` (the row the block starts in) on,
+// and their centres and radii. Each row is written `pad` entries at a time from its first pair
+// in the block, the overshoot overwritten by the rows after it: one branch per row, which is
+// predictable, instead of one per pair, which mispredicts at every row's end (rows of 0–10
+// pairs). Returns the last owner whose row starts in the block: the next block's first row.
+std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offset, const SphereState& s) {
+  const std::size_t end = b.first + b.m;
+  std::size_t o = owner;
+  for (; offset[o] < end; ++o) {
+    const std::size_t row_begin = std::max(offset[o], b.first) - b.first;
+    const std::size_t row_end = std::min(offset[o + 1], end) - b.first;
+    const auto io = static_cast<std::int32_t>(o);
+    const double xo = s.x[o], yo = s.y[o], zo = s.z[o], ro = s.radius[o];
+    for (std::size_t k = row_begin;; k += PairBlock::pad) {
+#pragma omp simd
+      for (std::size_t u = k; u < k + PairBlock::pad; ++u) {
+        b.owner[u] = io;
+        b.ox[u] = xo;
+        b.oy[u] = yo;
+        b.oz[u] = zo;
+        b.orad[u] = ro;
+      }
+      if (k + PairBlock::pad >= row_end) break;
+    }
+  }
+  return o - 1;
+}
+
 }  // namespace
 
 ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, int threads) {
@@ -80,41 +121,38 @@ void ForceField::size_buffers(std::size_t n, int threads) {
 }
 
 ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list, int t) {
+  const auto u = static_cast<std::size_t>(t);
   const auto& split = list.split();
-  const std::int32_t* nb = list.neighbours();
   const double scale = s.scale;
   const double inv_rc3 = inverse_cube(s.contact_radius);
   const double* x = s.x.data();
   const double* y = s.y.data();
   const double* z = s.z.data();
   const double* rad = s.radius.data();
-  double* gx = t == 0 ? fx_.data() : bx_[static_cast<std::size_t>(t)].data();
-  double* gy = t == 0 ? fy_.data() : by_[static_cast<std::size_t>(t)].data();
-  double* gz = t == 0 ? fz_.data() : bz_[static_cast<std::size_t>(t)].data();
-  double* gm = t == 0 ? km_.data() : bm_[static_cast<std::size_t>(t)].data();
+  double* gx = t == 0 ? fx_.data() : bx_[u].data();
+  double* gy = t == 0 ? fy_.data() : by_[u].data();
+  double* gz = t == 0 ? fz_.data() : bz_[u].data();
+  double* gm = t == 0 ? km_.data() : bm_[u].data();
   double energy = 0, max_overlap = 0, force2 = 0;
-  // Two phases per block of pairs: (1) the pair law, vectorised over pairs (gathers only);
-  // (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per sphere in a
-  // monodisperse packing) vectorise this way; per-sphere inner loops would not.
-  constexpr std::size_t block = 512;
-  alignas(64) double px[block], py[block], pz[block], pk[block];
-  alignas(64) std::int32_t bi[block];  // owners of the block's pairs, walked from the offsets
+  // Two phases per block of pairs: (1) the pair law, vectorised over pairs (gathers of the
+  // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
+  // sphere in a monodisperse packing) vectorise this way; per-sphere inner loops would not.
+  PairBlock b;  // on this thread's stack
   const std::size_t* offset = list.offsets().data();
-  std::size_t owner = split[static_cast<std::size_t>(t)];
-  const std::size_t k_begin = list.begin(split[static_cast<std::size_t>(t)]);
-  const std::size_t k_end = list.begin(split[static_cast<std::size_t>(t) + 1]);
-  for (std::size_t kb = k_begin; kb < k_end; kb += block) {
-    const std::size_t m = std::min(block, k_end - kb);
-    for (std::size_t k = 0; k < m; ++owner) {  // one owner's row at a time
-      const std::size_t row_end = std::min(offset[owner + 1] - kb, m);
-      for (; k < row_end; ++k) bi[k] = static_cast<std::int32_t>(owner);
-    }
-    --owner;  // the last row may go on in the next block
-    const std::int32_t* bj = nb + kb;
-#pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(px, py, pz, pk : 64)
+  std::size_t owner = split[u];
+  const std::size_t k_end = list.begin(split[u + 1]);
+  for (b.first = list.begin(split[u]); b.first < k_end; b.first += PairBlock::size) {
+    b.m = std::min(PairBlock::size, k_end - b.first);
+    owner = fill_owners(b, owner, offset, s);
+    const std::int32_t* bi = b.owner;
+    const std::int32_t* bj = list.neighbours() + b.first;
+    const double *ox = b.ox, *oy = b.oy, *oz = b.oz, *orad = b.orad;
+    double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
+    const std::size_t m = b.m;
+#pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(ox, oy, oz, orad, px, py, pz, pk : 64)
     for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t i = static_cast<std::size_t>(bi[k]), j = static_cast<std::size_t>(bj[k]);
-      const PairForce q = overlap_pair(x[i] - x[j], y[i] - y[j], z[i] - z[j], scale * (rad[i] + rad[j]), pair_weight(rad[i], rad[j], inv_rc3));
+      const std::size_t j = static_cast<std::size_t>(bj[k]);
+      const PairForce q = overlap_pair(ox[k] - x[j], oy[k] - y[j], oz[k] - z[j], scale * (orad[k] + rad[j]), pair_weight(orad[k], rad[j], inv_rc3));
       energy += q.energy;
       max_overlap = std::max(max_overlap, q.delta);
       force2 += q.f * q.f;
