@@ -61,20 +61,38 @@ struct LevelSearch {
 };
 
 // Appends the members [first, last) of the level within the cutoff σ_ij + skin of sphere i.
+// Within its own level (j > i only) a quarter or more of the candidates are pairs, and a branch
+// per candidate mispredicts at most of them: there every candidate is written at the end and
+// the count moves on by one where it is a pair. Across levels hits are rare, the branch is
+// predicted, and writing every candidate would cost more (size ratio 1000: 21 → 29 ms a build).
 void scan_members(const LevelSearch& q, std::int32_t first, std::int32_t last, std::vector<std::int32_t>& out) {
+  if (first >= last) return;
   const SphereState& s = q.s;
   const double scale = s.scale;
   const std::size_t i = q.i;
   const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
   const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *rad = s.radius.data();
-  for (std::int32_t k = first; k < last; ++k) {
-    const std::int32_t j = q.level.members[static_cast<std::size_t>(k)];
-    const auto sj = static_cast<std::size_t>(j);
-    if (q.same && sj <= i) continue;
-    const double cut = scale * (ri + rad[sj] + q.skin);
-    const double dx = min_image(xi - px[sj]), dy = min_image(yi - py[sj]), dz = min_image(zi - pz[sj]);
-    if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(j);
+  const std::int32_t* members = q.level.members.data();
+  const auto is_pair = [&](std::size_t j) {
+    const double cut = scale * (ri + rad[j] + q.skin);
+    const double dx = min_image(xi - px[j]), dy = min_image(yi - py[j]), dz = min_image(zi - pz[j]);
+    return dx * dx + dy * dy + dz * dz < cut * cut;
+  };
+  if (!q.same) {
+    for (std::int32_t k = first; k < last; ++k)
+      if (is_pair(static_cast<std::size_t>(members[k]))) out.push_back(members[k]);
+    return;
   }
+  std::size_t found = out.size();
+  out.resize(found + static_cast<std::size_t>(last - first));  // room for every candidate
+  std::int32_t* dst = out.data();
+  for (std::int32_t k = first; k < last; ++k) {
+    const std::int32_t j = members[k];
+    const auto sj = static_cast<std::size_t>(j);
+    dst[found] = j;
+    found += static_cast<std::size_t>(is_pair(sj) & (sj > i));
+  }
+  out.resize(found);
 }
 
 // Runs fill(i, out) for every sphere i < n, in chunks of kBuildChunk spheres handed out
