@@ -76,7 +76,18 @@ NumberDistribution make_number_distribution(std::vector<double> diameters, std::
   }
   if (!(total > 0.0)) throw std::invalid_argument("number distribution: all weights are zero");
   if (!std::isfinite(total)) throw std::invalid_argument("number distribution: the weights sum to more than a double holds");
-  for (double& p : out.probability) p /= total;
+  // A class whose share of the total is below the smallest double (a law's far tail: an RRSB
+  // cumulative at 1 to the last bit, a tiny share over d³ at 10^4 classes per decade) would
+  // keep a number share of 0: it holds no sphere of any sample, and is dropped.
+  std::size_t kept = 0;
+  for (std::size_t k = 0; k < out.probability.size(); ++k) {
+    const double p = out.probability[k] / total;
+    if (!(p > 0.0)) continue;
+    out.diameter[kept] = out.diameter[k];
+    out.probability[kept++] = p;
+  }
+  out.diameter.resize(kept);
+  out.probability.resize(kept);
   return out;
 }
 

@@ -594,3 +594,14 @@ TEST_CASE("mixture: any edit of an example gives a mixture or an InputError") {
   CHECK(parsed > 0);
   CHECK(rejected > 0);
 }
+
+TEST_CASE("number distribution: a class whose share underflows to zero is dropped, the others keep their shares") {
+  // 1e-300 against 1e300: a share of 1e-600, below the smallest double (a law's far tail).
+  const NumberDistribution psd = make_number_distribution({1.0, 2.0, 3.0}, {1e300, 1e-300, 3e300});
+  REQUIRE(psd.size() == 2);
+  CHECK(psd.diameter[0] == 1.0);
+  CHECK(psd.diameter[1] == 3.0);
+  CHECK(psd.probability[0] == doctest::Approx(0.25));
+  CHECK(psd.probability[1] == doctest::Approx(0.75));
+  for (double p : psd.probability) CHECK(p > 0.0);
+}
