@@ -36,7 +36,7 @@ struct PairBlock {
 // and their centres and radii. Each row is written `pad` entries at a time from its first pair
 // in the block, the overshoot overwritten by the rows after it: one branch per row, which is
 // predictable, instead of one per pair, which mispredicts at every row's end (rows of 0–10
-// pairs). Returns the last owner whose row starts in the block: the next block's first row.
+// pairs). Returns the last owner whose row starts before the block's end: the next block's first row.
 std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offset, const SphereState& s) {
   const std::size_t end = b.first + b.m;
   std::size_t o = owner;
