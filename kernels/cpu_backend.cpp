@@ -13,14 +13,13 @@ FirePower CpuBackend::power(const SphereState& s) {
   const std::size_t n = s.size();
   const int T = threads_;
   range_power_.resize(static_cast<std::size_t>(T));
-  const double *fx = forces_.fx().data(), *fy = forces_.fy().data(), *fz = forces_.fz().data();
-  const double* km = forces_.stiffness().data();
+  const ForceRecord* f = forces_.records().data();
   const double *vx = s.vx.data(), *vy = s.vy.data(), *vz = s.vz.data();
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();
     const IndexRange r = static_range(n, t, T);
-    range_power_[static_cast<std::size_t>(t)] = fire_power_range(r.begin, r.end, fx, fy, fz, km, vx, vy, vz);
+    range_power_[static_cast<std::size_t>(t)] = fire_power_range(r.begin, r.end, f, vx, vy, vz);
   }
   FirePower sum;
   for (const FirePower& p : range_power_) {
@@ -59,12 +58,11 @@ void CpuBackend::level_max(std::size_t n, const std::vector<GridLevel>& levels, 
 
 void CpuBackend::move(SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list, const FireMove& step,
                       std::vector<double>& level_disp) {
-  const double *fx = forces_.fx().data(), *fy = forces_.fy().data(), *fz = forces_.fz().data();
-  const double* km = forces_.stiffness().data();
+  const ForceRecord* f = forces_.records().data();
   double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *pvx = s.vx.data(), *pvy = s.vy.data(), *pvz = s.vz.data();
   const float *xr = list.x_ref().data(), *yr = list.y_ref().data(), *zr = list.z_ref().data();
   level_max(s.size(), levels, level_disp, [=](std::size_t i) {
-    return fire_move_sphere(i, step, fx, fy, fz, km, px, py, pz, pvx, pvy, pvz, xr, yr, zr);
+    return fire_move_sphere(i, step, f, px, py, pz, pvx, pvy, pvz, xr, yr, zr);
   });
 }
 

@@ -28,7 +28,7 @@ void DeviceBackend::before_list_build(SphereState& s) {
 
 FirePower DeviceBackend::power(const SphereState& s) {
   const std::size_t n = s.size();
-  const double *fx = forces_.fx(), *fy = forces_.fy(), *fz = forces_.fz(), *km = forces_.stiffness();
+  const ForceRecord* f = forces_.records();
   const double *vx = s.vx.data(), *vy = s.vy.data(), *vz = s.vz.data();
   double* part = forces_.partial();
   const int chunks = forces_.chunks();
@@ -37,7 +37,7 @@ FirePower DeviceBackend::power(const SphereState& s) {
 #pragma omp target teams distribute parallel for device(device) if (parallel : threaded)
   for (int c = 0; c < chunks; ++c) {
     const IndexRange r = static_range(n, c, chunks);
-    const FirePower p = fire_power_range(r.begin, r.end, fx, fy, fz, km, vx, vy, vz);
+    const FirePower p = fire_power_range(r.begin, r.end, f, vx, vy, vz);
     double* out = part + 4 * c;
     out[0] = p.P; out[1] = p.vv; out[2] = p.aa; out[3] = p.ff;
   }
@@ -65,7 +65,7 @@ FirePower DeviceBackend::power(const SphereState& s) {
 
 void DeviceBackend::move(SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList&, const FireMove& mv,
                          std::vector<double>& level_disp) {
-  const double *fx = forces_.fx(), *fy = forces_.fy(), *fz = forces_.fz(), *km = forces_.stiffness();
+  const ForceRecord* f = forces_.records();
   const float *xr = forces_.x_ref(), *yr = forces_.y_ref(), *zr = forces_.z_ref();
   double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data();
   double *pvx = s.vx.data(), *pvy = s.vy.data(), *pvz = s.vz.data();
@@ -78,7 +78,7 @@ void DeviceBackend::move(SphereState& s, const std::vector<GridLevel>& levels, c
 #pragma omp target teams distribute parallel for device(device) if (parallel : threaded) reduction(max : m)
     for (std::size_t i = b; i < e; ++i) {
       const FireMove step{dt, back, keep, c1, mix};
-      m = std::max(m, fire_move_sphere(i, step, fx, fy, fz, km, px, py, pz, pvx, pvy, pvz, xr, yr, zr));
+      m = std::max(m, fire_move_sphere(i, step, f, px, py, pz, pvx, pvy, pvz, xr, yr, zr));
     }
     level_disp[q] = std::sqrt(m);
   }

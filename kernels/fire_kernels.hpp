@@ -4,6 +4,7 @@
 // them. The arrays come one by one: on the device they are a target region's translated pointers.
 #include <cstddef>
 
+#include "kernels/forces.hpp"
 #include "kernels/neighbour_list.hpp"
 
 namespace resos::kernels {
@@ -21,22 +22,22 @@ struct FireMove {
 
 // Sphere i's terms of the power pass. m_i is the contact stiffness Σ 2w/σ² (Jacobi
 // preconditioner); a sphere without contacts has no acceleration.
-inline FirePower fire_power_sphere(std::size_t i, const double* fx, const double* fy, const double* fz, const double* km,
-                                   const double* vx, const double* vy, const double* vz) {
-  const double im = km[i] > 0.0 ? 1.0 / km[i] : 0.0;
-  const double ax = fx[i] * im, ay = fy[i] * im, az = fz[i] * im;
+inline FirePower fire_power_sphere(std::size_t i, const ForceRecord* f, const double* vx, const double* vy, const double* vz) {
+  const ForceRecord& g = f[i];
+  const double im = g.km > 0.0 ? 1.0 / g.km : 0.0;
+  const double ax = g.fx * im, ay = g.fy * im, az = g.fz * im;
   return {ax * vx[i] + ay * vy[i] + az * vz[i], vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i], ax * ax + ay * ay + az * az,
-          fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]};
+          g.fx * g.fx + g.fy * g.fy + g.fz * g.fz};
 }
 
 // The power pass over [begin, end), summed in index order by lanes (one CPU thread's range,
 // or one device chunk: the same bits for the same ranges).
-inline FirePower fire_power_range(std::size_t begin, std::size_t end, const double* fx, const double* fy, const double* fz,
-                                  const double* km, const double* vx, const double* vy, const double* vz) {
+inline FirePower fire_power_range(std::size_t begin, std::size_t end, const ForceRecord* f, const double* vx, const double* vy,
+                                  const double* vz) {
   double P = 0, vv = 0, aa = 0, ff = 0;
 #pragma omp simd reduction(+ : P, vv, aa, ff)
   for (std::size_t i = begin; i < end; ++i) {
-    const FirePower p = fire_power_sphere(i, fx, fy, fz, km, vx, vy, vz);
+    const FirePower p = fire_power_sphere(i, f, vx, vy, vz);
     P += p.P;
     vv += p.vv;
     aa += p.aa;
@@ -55,12 +56,12 @@ inline double displacement2_sphere(std::size_t i, const double* px, const double
 // The move pass for sphere i: velocity step, mixing, position step, wrap into [0, 1); returns
 // the squared displacement since the list build. A sphere without contacts (km = 0) stops: no
 // force to follow, and a rattler in flight would only force list rebuilds.
-inline double fire_move_sphere(std::size_t i, const FireMove& m, const double* fx, const double* fy, const double* fz,
-                               const double* km, double* px, double* py, double* pz, double* pvx, double* pvy,
-                               double* pvz, const float* xr, const float* yr, const float* zr) {
-  const double im = km[i] > 0.0 ? 1.0 / km[i] : 0.0;
-  const double ax = fx[i] * im, ay = fy[i] * im, az = fz[i] * im;
-  const double k_i = km[i] > 0.0 ? m.keep : 0.0;
+inline double fire_move_sphere(std::size_t i, const FireMove& m, const ForceRecord* f, double* px, double* py, double* pz,
+                               double* pvx, double* pvy, double* pvz, const float* xr, const float* yr, const float* zr) {
+  const ForceRecord& g = f[i];
+  const double im = g.km > 0.0 ? 1.0 / g.km : 0.0;
+  const double ax = g.fx * im, ay = g.fy * im, az = g.fz * im;
+  const double k_i = g.km > 0.0 ? m.keep : 0.0;
   double vx = k_i * pvx[i], vy = k_i * pvy[i], vz = k_i * pvz[i];
   double x = px[i] - m.back * pvx[i], y = py[i] - m.back * pvy[i], z = pz[i] - m.back * pvz[i];
   vx = m.c1 * (vx + m.dt * ax) + m.mix * ax;

@@ -101,23 +101,16 @@ void ForceField::record_phases(const double* clock, double end) {
 }
 
 void ForceField::size_buffers(std::size_t n, int threads) {
-  if (fx_.size() != n) {
-    fx_.assign(n, 0.0);
-    fy_.assign(n, 0.0);
-    fz_.assign(n, 0.0);
-    km_.assign(n, 0.0);
-  }
-  bx_.resize(static_cast<std::size_t>(threads));
-  by_.resize(static_cast<std::size_t>(threads));
-  bz_.resize(static_cast<std::size_t>(threads));
-  bm_.resize(static_cast<std::size_t>(threads));
+  if (f_.size() != n) f_.assign(n, ForceRecord{});
+  buffer_.resize(static_cast<std::size_t>(threads));
   for (int t = 1; t < threads; ++t)
-    if (bx_[static_cast<std::size_t>(t)].size() != n) {
-      bx_[static_cast<std::size_t>(t)].assign(n, 0.0);
-      by_[static_cast<std::size_t>(t)].assign(n, 0.0);
-      bz_[static_cast<std::size_t>(t)].assign(n, 0.0);
-      bm_[static_cast<std::size_t>(t)].assign(n, 0.0);
-    }
+    if (buffer_[static_cast<std::size_t>(t)].size() != n) buffer_[static_cast<std::size_t>(t)].assign(n, ForceRecord{});
+}
+
+std::vector<double> ForceField::component(double ForceRecord::*c) const {
+  std::vector<double> out(f_.size());
+  for (std::size_t i = 0; i < f_.size(); ++i) out[i] = f_[i].*c;
+  return out;
 }
 
 ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list, int t) {
@@ -129,10 +122,7 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const double* y = s.y.data();
   const double* z = s.z.data();
   const double* rad = s.radius.data();
-  double* gx = t == 0 ? fx_.data() : bx_[u].data();
-  double* gy = t == 0 ? fy_.data() : by_[u].data();
-  double* gz = t == 0 ? fz_.data() : bz_[u].data();
-  double* gm = t == 0 ? km_.data() : bm_[u].data();
+  ForceRecord* g = t == 0 ? f_.data() : buffer_[u].data();
   double energy = 0, max_overlap = 0, force2 = 0;
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (gathers of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
@@ -162,10 +152,10 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
       pk[k] = q.stiffness;
     }
     for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t i = static_cast<std::size_t>(bi[k]), j = static_cast<std::size_t>(bj[k]);
-      gx[i] += px[k]; gy[i] += py[k]; gz[i] += pz[k];
-      gx[j] -= px[k]; gy[j] -= py[k]; gz[j] -= pz[k];
-      gm[i] += pk[k]; gm[j] += pk[k];
+      ForceRecord& a = g[bi[k]];
+      ForceRecord& c = g[bj[k]];
+      a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];
+      c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
   }
   ForceSums sums;
@@ -176,16 +166,13 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
 }
 
 void ForceField::zero_output(std::size_t i0, std::size_t i1) {
-  std::fill(fx_.begin() + static_cast<std::ptrdiff_t>(i0), fx_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
-  std::fill(fy_.begin() + static_cast<std::ptrdiff_t>(i0), fy_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
-  std::fill(fz_.begin() + static_cast<std::ptrdiff_t>(i0), fz_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
-  std::fill(km_.begin() + static_cast<std::ptrdiff_t>(i0), km_.begin() + static_cast<std::ptrdiff_t>(i1), 0.0);
+  std::fill(f_.begin() + static_cast<std::ptrdiff_t>(i0), f_.begin() + static_cast<std::ptrdiff_t>(i1), ForceRecord{});
 }
 
 // With one thread the whole output; with more, each thread its share of the blocks thread 0
 // writes (the reduction sets the others).
 void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
-  const std::size_t n = fx_.size(), bs = NeighbourList::force_block;
+  const std::size_t n = f_.size(), bs = NeighbourList::force_block;
   if (threads == 1) {
     zero_output(0, n);
     return;
@@ -202,20 +189,19 @@ void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
 namespace {
 
 // out[i] ← out[i] + buf[i] (or buf[i] where out holds nothing yet), buf[i] ← 0, i in [i0, i1).
-inline void add_and_clear(double* out, double* buf, std::size_t i0, std::size_t i1, bool first) {
+inline void add_and_clear(ForceRecord* out, ForceRecord* buf, std::size_t i0, std::size_t i1, bool first) {
   if (first) {
-#pragma omp simd
-    for (std::size_t i = i0; i < i1; ++i) {
-      out[i] = buf[i];
-      buf[i] = 0.0;
-    }
+    std::copy(buf + i0, buf + i1, out + i0);
   } else {
 #pragma omp simd
     for (std::size_t i = i0; i < i1; ++i) {
-      out[i] += buf[i];
-      buf[i] = 0.0;
+      out[i].fx += buf[i].fx;
+      out[i].fy += buf[i].fy;
+      out[i].fz += buf[i].fz;
+      out[i].km += buf[i].km;
     }
   }
+  std::fill(buf + i0, buf + i1, ForceRecord{});
 }
 
 }  // namespace
@@ -224,18 +210,14 @@ void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
   // Thread t's share of the blocks: the private buffers added into thread 0's output in thread
   // order, each zeroed for next time. Only the blocks a thread can have written: the rest of
   // its buffer is zero, and adding zero changes no bit (a sum started at +0 is never −0).
-  const std::size_t n = fx_.size(), bs = NeighbourList::force_block;
+  const std::size_t n = f_.size(), bs = NeighbourList::force_block;
   const IndexRange r = static_range(list.blocks(), t, threads);
   for (std::size_t b = r.begin; b < r.end; ++b) {
     const std::size_t i0 = b * bs, i1 = std::min(n, i0 + bs);
     bool written = list.touched(0)[b] != 0;
     for (int u = 1; u < threads; ++u) {
       if (!list.touched(u)[b]) continue;
-      const auto k = static_cast<std::size_t>(u);
-      add_and_clear(fx_.data(), bx_[k].data(), i0, i1, !written);
-      add_and_clear(fy_.data(), by_[k].data(), i0, i1, !written);
-      add_and_clear(fz_.data(), bz_[k].data(), i0, i1, !written);
-      add_and_clear(km_.data(), bm_[k].data(), i0, i1, !written);
+      add_and_clear(f_.data(), buffer_[static_cast<std::size_t>(u)].data(), i0, i1, !written);
       written = true;
     }
     if (!written) {  // no pair reaches these spheres

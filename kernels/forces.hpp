@@ -12,6 +12,13 @@
 
 namespace resos::kernels {
 
+// Sphere i's share of one evaluation, side by side so that a pair's scatter touches one record
+// (32 bytes, one cache line) per sphere rather than four arrays: F_i and its contact stiffness
+// m_i = Σ_contacts 2w_ij/σ_ij², the diagonal of the overlap energy's Hessian (FIRE's preconditioner).
+struct alignas(32) ForceRecord {
+  double fx = 0, fy = 0, fz = 0, km = 0;
+};
+
 struct ForceSums {
   double energy = 0;          // U = Σ_pairs w_ij (1 − r/σ)²
   double max_overlap = 0;     // max_pairs (1 − r/σ)
@@ -69,13 +76,14 @@ struct ForcePhaseTimes {
 
 class ForceField {
  public:
-  // Computes F into fx, fy, fz (resized to N) and returns the sums.
+  // Computes F and the stiffness into records() (resized to N) and returns the sums.
   ForceSums compute(const SphereState& s, const NeighbourList& list, int threads);
-  const std::vector<double>& fx() const { return fx_; }
-  const std::vector<double>& fy() const { return fy_; }
-  const std::vector<double>& fz() const { return fz_; }
-  // Σ_contacts 2w_ij/σ_ij²: the diagonal of the overlap energy's Hessian, FIRE's preconditioner.
-  const std::vector<double>& stiffness() const { return km_; }
+  const std::vector<ForceRecord>& records() const { return f_; }
+  // Copies of one component of the records (tests and diagnostics).
+  std::vector<double> fx() const { return component(&ForceRecord::fx); }
+  std::vector<double> fy() const { return component(&ForceRecord::fy); }
+  std::vector<double> fz() const { return component(&ForceRecord::fz); }
+  std::vector<double> stiffness() const { return component(&ForceRecord::km); }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
 
@@ -85,15 +93,17 @@ class ForceField {
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
   // Thread t's share of zeroing the output before the pairs.
   void clear_output(const NeighbourList& list, int t, int threads);
-  void zero_output(std::size_t i0, std::size_t i1);  // fx, fy, fz, km over [i0, i1)
+  void zero_output(std::size_t i0, std::size_t i1);  // the records [i0, i1)
   // Thread t's share of the blocks: every other thread's buffer added into the output, in
   // thread order (only the blocks each can have written: NeighbourList::touched).
   void reduce_buffers(const NeighbourList& list, int t, int threads);
   // Adds thread 0's phase boundaries clock[0..3] and the end of the reduction to *times_.
   void record_phases(const double* clock, double end);
 
-  std::vector<double> fx_, fy_, fz_, km_;
-  std::vector<std::vector<double>> bx_, by_, bz_, bm_;  // per-thread buffers (thread 0 writes fx_ directly)
+  std::vector<double> component(double ForceRecord::*c) const;
+
+  std::vector<ForceRecord> f_;
+  std::vector<std::vector<ForceRecord>> buffer_;  // per-thread buffers (thread 0 writes f_ directly)
   std::vector<ForceSums> part_;  // per-thread sums of one evaluation
   ForcePhaseTimes* times_ = nullptr;
 };

@@ -8,17 +8,25 @@ namespace resos::kernels {
 
 DeviceForceField::DeviceForceField(int device, std::size_t n, int chunks, bool parallel)
     : device_(device), n_(n), chunks_(std::max(1, chunks)), parallel_(parallel),
-      fx_(n, 0.0), fy_(n, 0.0), fz_(n, 0.0), km_(n, 0.0), partial_(static_cast<std::size_t>(chunks_) * 4, 0.0) {
-  [[maybe_unused]] double *fx = fx_.data(), *fy = fy_.data(), *fz = fz_.data(), *km = km_.data(), *part = partial_.data();
+      f_(n), partial_(static_cast<std::size_t>(chunks_) * 4, 0.0) {
+  [[maybe_unused]] ForceRecord* f = f_.data();
+  [[maybe_unused]] double* part = partial_.data();
   const std::size_t np = partial_.size();
-#pragma omp target enter data device(device_) map(alloc : fx[0:n], fy[0:n], fz[0:n], km[0:n], part[0:np])
+#pragma omp target enter data device(device_) map(alloc : f[0:n], part[0:np])
 }
 
 DeviceForceField::~DeviceForceField() {
   release_list();
-  [[maybe_unused]] double *fx = fx_.data(), *fy = fy_.data(), *fz = fz_.data(), *km = km_.data(), *part = partial_.data();
+  [[maybe_unused]] ForceRecord* f = f_.data();
+  [[maybe_unused]] double* part = partial_.data();
   const std::size_t n = n_, np = partial_.size();
-#pragma omp target exit data device(device_) map(delete : fx[0:n], fy[0:n], fz[0:n], km[0:n], part[0:np])
+#pragma omp target exit data device(device_) map(delete : f[0:n], part[0:np])
+}
+
+std::vector<double> DeviceForceField::component(double ForceRecord::*c) const {
+  std::vector<double> out(n_);
+  for (std::size_t i = 0; i < n_; ++i) out[i] = f_[i].*c;
+  return out;
 }
 
 void DeviceForceField::release_list() {
@@ -75,7 +83,7 @@ ForceSums DeviceForceField::compute(const SphereState& s) {
   const double scale = s.scale;
   const double inv_rc3 = inverse_cube(s.contact_radius);
   const double *x = s.x.data(), *y = s.y.data(), *z = s.z.data(), *rad = s.radius.data();
-  double *fx = fx_.data(), *fy = fy_.data(), *fz = fz_.data(), *km = km_.data();
+  ForceRecord* f = f_.data();
   const std::int32_t *own = owner_, *nb = neighbour_;
   const std::int64_t *start = start_.data(), *pair_of = pair_of_.data();
   // energy and Σ|f_ij|² count each pair at its owner; they only enter threshold tests (stall,
@@ -99,7 +107,7 @@ ForceSums DeviceForceField::compute(const SphereState& s) {
       max_overlap = std::max(max_overlap, q.delta);
       gm += q.stiffness;
     }
-    fx[i] = gx; fy[i] = gy; fz[i] = gz; km[i] = gm;
+    f[i] = ForceRecord{gx, gy, gz, gm};
   }
   ForceSums sums;
   sums.energy = energy;

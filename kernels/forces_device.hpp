@@ -48,10 +48,12 @@ class DeviceForceField {
   int chunks() const { return chunks_; }
   bool parallel() const { return parallel_; }
   std::size_t size() const { return n_; }
-  const double* fx() const { return fx_.data(); }
-  const double* fy() const { return fy_.data(); }
-  const double* fz() const { return fz_.data(); }
-  const double* stiffness() const { return km_.data(); }
+  const ForceRecord* records() const { return f_.data(); }
+  // Copies of one component of the host's records (tests; after a copy from the device).
+  std::vector<double> fx() const { return component(&ForceRecord::fx); }
+  std::vector<double> fy() const { return component(&ForceRecord::fy); }
+  std::vector<double> fz() const { return component(&ForceRecord::fz); }
+  std::vector<double> stiffness() const { return component(&ForceRecord::km); }
   const float* x_ref() const { return xr_; }
   const float* y_ref() const { return yr_; }
   const float* z_ref() const { return zr_; }
@@ -62,7 +64,10 @@ class DeviceForceField {
   std::size_t n_;
   int chunks_;
   bool parallel_;
-  std::vector<double> fx_, fy_, fz_, km_, partial_;
+  std::vector<double> component(double ForceRecord::*c) const;
+
+  std::vector<ForceRecord> f_;
+  std::vector<double> partial_;
   // The list as mapped: the half list's arrays (owned by NeighbourList) and the full index.
   bool listed_ = false;
   std::size_t pairs_ = 0;

@@ -131,18 +131,18 @@ TEST_CASE("forces: energy, max overlap and force scale equal brute force over al
     CHECK(sums.max_overlap == doctest::Approx(b.max_overlap).epsilon(1e-12));
     CHECK(sums.pair_force2 == doctest::Approx(b.pair_force2).epsilon(1e-12));
     // FIRE's preconditioner: the contact stiffness Σ_contacts 2w/σ_ij² of each sphere.
-    REQUIRE(w.forces.stiffness().size() == w.s.size());
+    const std::vector<double> km = w.forces.stiffness(), fx = w.forces.fx(), fy = w.forces.fy(), fz = w.forces.fz();
+    REQUIRE(km.size() == w.s.size());
     long wrong = 0;
-    for (std::size_t i = 0; i < w.s.size(); ++i)
-      wrong += std::abs(w.forces.stiffness()[i] - b.stiffness[i]) > 1e-12 * b.stiffness[i];
+    for (std::size_t i = 0; i < w.s.size(); ++i) wrong += std::abs(km[i] - b.stiffness[i]) > 1e-12 * b.stiffness[i];
     CHECK(wrong == 0);
     // Newton's third law: the forces sum to zero.
     double sx = 0, sy = 0, sz = 0, scale = 0;
     for (std::size_t i = 0; i < w.s.size(); ++i) {
-      sx += w.forces.fx()[i];
-      sy += w.forces.fy()[i];
-      sz += w.forces.fz()[i];
-      scale = std::max(scale, std::abs(w.forces.fx()[i]));
+      sx += fx[i];
+      sy += fy[i];
+      sz += fz[i];
+      scale = std::max(scale, std::abs(fx[i]));
     }
     CHECK(std::abs(sx) <= 1e-10 * scale * static_cast<double>(w.s.size()));
     CHECK(std::abs(sy) <= 1e-10 * scale * static_cast<double>(w.s.size()));
@@ -363,14 +363,15 @@ TEST_CASE("forces: a force field reused across lists and states gives a fresh on
       list1.build(*s, lv1, 1);
       one.compute(*s, list1, 1);
       double worst = 0, scale = 0;
+      const std::vector<double> km = reused.stiffness(), km1 = one.stiffness(), fx = reused.fx(), fx1 = one.fx();
       for (std::size_t i = 0; i < r.size(); ++i) {
-        worst = std::max(worst, std::abs(reused.stiffness()[i] - one.stiffness()[i]) + std::abs(reused.fx()[i] - one.fx()[i]));
-        scale = std::max(scale, std::abs(one.stiffness()[i]) + std::abs(one.fx()[i]));
+        worst = std::max(worst, std::abs(km[i] - km1[i]) + std::abs(fx[i] - fx1[i]));
+        scale = std::max(scale, std::abs(km1[i]) + std::abs(fx1[i]));
       }
       CHECK(scale > 0);
       CHECK(worst <= 1e-12 * scale);
       // The dilute state: most spheres had forces in the dense state and have none now.
-      if (s == &dilute) CHECK(std::count(reused.stiffness().begin(), reused.stiffness().end(), 0.0) > 6000);
+      if (s == &dilute) CHECK(std::count(km.begin(), km.end(), 0.0) > 6000);
     }
   }
 }

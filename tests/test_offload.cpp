@@ -141,11 +141,10 @@ TEST_CASE("offload: device force kernel gives the CPU kernel's forces bit for bi
   DeviceForceField gpu(dev, s.size(), 1, false);
   gpu.upload_list(list);
   const ForceSums b = gpu.compute(s);
-  long differ = 0;
-  for (std::size_t i = 0; i < s.size(); ++i)
-    differ += cpu.fx()[i] != gpu.fx()[i] || cpu.fy()[i] != gpu.fy()[i] || cpu.fz()[i] != gpu.fz()[i] ||
-              cpu.stiffness()[i] != gpu.stiffness()[i];
-  CHECK(differ == 0);
+  CHECK(cpu.fx() == gpu.fx());  // bit for bit
+  CHECK(cpu.fy() == gpu.fy());
+  CHECK(cpu.fz() == gpu.fz());
+  CHECK(cpu.stiffness() == gpu.stiffness());
   CHECK(b.max_overlap == a.max_overlap);  // a maximum does not depend on the order
   // Sums in another order: equal to rounding.
   CHECK(b.energy == doctest::Approx(a.energy).epsilon(1e-12));
@@ -157,9 +156,10 @@ TEST_CASE("offload: device force kernel gives the CPU kernel's forces bit for bi
   ForceField cpu2;
   cpu2.compute(s, list2, 2);
   double worst = 0, scale = 0;
+  const std::vector<double> fx2 = cpu2.fx(), fx_gpu = gpu.fx();
   for (std::size_t i = 0; i < s.size(); ++i) {
-    worst = std::max(worst, std::abs(cpu2.fx()[i] - gpu.fx()[i]));
-    scale = std::max(scale, std::abs(gpu.fx()[i]));
+    worst = std::max(worst, std::abs(fx2[i] - fx_gpu[i]));
+    scale = std::max(scale, std::abs(fx_gpu[i]));
   }
   CHECK(worst <= 1e-12 * scale);
 
@@ -169,9 +169,8 @@ TEST_CASE("offload: device force kernel gives the CPU kernel's forces bit for bi
   gpu.upload_list(list);
   gpu.compute(s);
   cpu.compute(s, list, 1);
-  differ = 0;
-  for (std::size_t i = 0; i < s.size(); ++i) differ += cpu.fx()[i] != gpu.fx()[i] || cpu.stiffness()[i] != gpu.stiffness()[i];
-  CHECK(differ == 0);
+  CHECK(cpu.fx() == gpu.fx());
+  CHECK(cpu.stiffness() == gpu.stiffness());
 }
 
 TEST_CASE("offload: device kernels on the host give the CPU packing bit for bit (N = 500, one thread)") {
