@@ -107,12 +107,6 @@ void ForceField::size_buffers(std::size_t n, int threads) {
     if (buffer_[static_cast<std::size_t>(t)].size() != n) buffer_[static_cast<std::size_t>(t)].assign(n, ForceRecord{});
 }
 
-std::vector<double> ForceField::component(double ForceRecord::*c) const {
-  std::vector<double> out(f_.size());
-  for (std::size_t i = 0; i < f_.size(); ++i) out[i] = f_[i].*c;
-  return out;
-}
-
 ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list, int t) {
   const auto u = static_cast<std::size_t>(t);
   const auto& split = list.split();

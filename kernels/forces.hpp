@@ -19,6 +19,13 @@ struct alignas(32) ForceRecord {
   double fx = 0, fy = 0, fz = 0, km = 0;
 };
 
+// One component of each record, copied (tests and diagnostics): component(f, &ForceRecord::fx).
+inline std::vector<double> component(const std::vector<ForceRecord>& f, double ForceRecord::*c) {
+  std::vector<double> out(f.size());
+  for (std::size_t i = 0; i < f.size(); ++i) out[i] = f[i].*c;
+  return out;
+}
+
 struct ForceSums {
   double energy = 0;          // U = Σ_pairs w_ij (1 − r/σ)²
   double max_overlap = 0;     // max_pairs (1 − r/σ)
@@ -80,10 +87,10 @@ class ForceField {
   ForceSums compute(const SphereState& s, const NeighbourList& list, int threads);
   const std::vector<ForceRecord>& records() const { return f_; }
   // Copies of one component of the records (tests and diagnostics).
-  std::vector<double> fx() const { return component(&ForceRecord::fx); }
-  std::vector<double> fy() const { return component(&ForceRecord::fy); }
-  std::vector<double> fz() const { return component(&ForceRecord::fz); }
-  std::vector<double> stiffness() const { return component(&ForceRecord::km); }
+  std::vector<double> fx() const { return component(f_, &ForceRecord::fx); }
+  std::vector<double> fy() const { return component(f_, &ForceRecord::fy); }
+  std::vector<double> fz() const { return component(f_, &ForceRecord::fz); }
+  std::vector<double> stiffness() const { return component(f_, &ForceRecord::km); }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
 
@@ -99,8 +106,6 @@ class ForceField {
   void reduce_buffers(const NeighbourList& list, int t, int threads);
   // Adds thread 0's phase boundaries clock[0..3] and the end of the reduction to *times_.
   void record_phases(const double* clock, double end);
-
-  std::vector<double> component(double ForceRecord::*c) const;
 
   std::vector<ForceRecord> f_;
   std::vector<std::vector<ForceRecord>> buffer_;  // per-thread buffers (thread 0 writes f_ directly)

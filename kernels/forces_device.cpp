@@ -23,12 +23,6 @@ DeviceForceField::~DeviceForceField() {
 #pragma omp target exit data device(device_) map(delete : f[0:n], part[0:np])
 }
 
-std::vector<double> DeviceForceField::component(double ForceRecord::*c) const {
-  std::vector<double> out(n_);
-  for (std::size_t i = 0; i < n_; ++i) out[i] = f_[i].*c;
-  return out;
-}
-
 void DeviceForceField::release_list() {
   if (!listed_) return;
   const std::size_t n = n_, np = pairs_, ne = pair_of_.size();

@@ -49,11 +49,12 @@ class DeviceForceField {
   bool parallel() const { return parallel_; }
   std::size_t size() const { return n_; }
   const ForceRecord* records() const { return f_.data(); }
-  // Copies of one component of the host's records (tests; after a copy from the device).
-  std::vector<double> fx() const { return component(&ForceRecord::fx); }
-  std::vector<double> fy() const { return component(&ForceRecord::fy); }
-  std::vector<double> fz() const { return component(&ForceRecord::fz); }
-  std::vector<double> stiffness() const { return component(&ForceRecord::km); }
+  // Copies of one component of the host's records (tests): on the host fallback the device's own,
+  // on a GPU only what was last copied back.
+  std::vector<double> fx() const { return component(f_, &ForceRecord::fx); }
+  std::vector<double> fy() const { return component(f_, &ForceRecord::fy); }
+  std::vector<double> fz() const { return component(f_, &ForceRecord::fz); }
+  std::vector<double> stiffness() const { return component(f_, &ForceRecord::km); }
   const float* x_ref() const { return xr_; }
   const float* y_ref() const { return yr_; }
   const float* z_ref() const { return zr_; }
@@ -64,8 +65,6 @@ class DeviceForceField {
   std::size_t n_;
   int chunks_;
   bool parallel_;
-  std::vector<double> component(double ForceRecord::*c) const;
-
   std::vector<ForceRecord> f_;
   std::vector<double> partial_;
   // The list as mapped: the half list's arrays (owned by NeighbourList) and the full index.
