@@ -1,7 +1,8 @@
 // Engine benchmark on synthetic samples: monodisperse, log-normal radii, power-law PSDs.
 //   bench_engine --n 10000 --dist mono --seed 1 [--threads T] [--overlap TOL] [--dphi TOL] [--step S]
 //                [--anneal auto|on|off] [--anneal-overlap D] [--anneal-decay F] [--anneal-floor D]
-//                [--warm on|off] (refinement trials below a jammed one from its state) ...
+//                [--warm on|off] (refinement trials below a jammed one from its state)
+//                [--movers SHARE] (partial list updates, PackingOptions::list_mover_share) ...
 //   dist: mono | lognormal:DELTA (relative std of radii) | power:RATIO (number density ∝ d^-3.5
 //   between d_max/RATIO and d_max, the volume of a sieve curve with q = 0.5) | uniform:RATIO |
 //   numpow:RATIO:EXP (number density ∝ d^-EXP; EXP = 1 log-uniform) |
@@ -133,6 +134,7 @@ int main(int argc, char** argv) {
     else if (k == "--anneal-floor") opt.anneal_floor = std::stod(v);
     else if (k == "--kicks") opt.max_kicks = std::stoi(v);
     else if (k == "--warm") opt.refine_warm_start = v != "off";
+    else if (k == "--movers") opt.list_mover_share = std::stod(v);
     else if (k == "--device") opt.device = v == "gpu" ? resos::kernels::Device::gpu : v == "auto" ? resos::kernels::Device::automatic : resos::kernels::Device::cpu;
     else if (k == "--repeat") repeat = std::stoi(v);
     else { std::fprintf(stderr, "unknown option %s\n", k.c_str()); return 2; }
@@ -148,10 +150,10 @@ int main(int argc, char** argv) {
     double dmin = 1e300, dmax = 0;
     for (double x : d) { dmin = std::min(dmin, x); dmax = std::max(dmax, x); }
     std::printf("{\"dist\":\"%s\",\"n\":%zu,\"seed\":%llu,\"threads\":%d,\"phi\":%.6f,\"upper\":%.6f,\"overlap\":%.3g,"
-                "\"seconds\":%.3f,\"steps\":%ld,\"rebuilds\":%ld,\"levels\":%d,\"size_ratio\":%.1f,\"dmax_over_L\":%.4f,"
+                "\"seconds\":%.3f,\"steps\":%ld,\"rebuilds\":%ld,\"updates\":%ld,\"levels\":%d,\"size_ratio\":%.1f,\"dmax_over_L\":%.4f,"
                 "\"us_per_sphere_step\":%.4f,\"pairs_per_sphere\":%.2f,\"annealed\":%s,\"contact_law\":\"%s\"}\n",
                 dist.c_str(), d.size(), static_cast<unsigned long long>(opt.seed), p.threads, p.packing_density, p.upper_bound,
-                p.max_relative_overlap, p.seconds, p.steps, p.neighbour_rebuilds, p.grid_levels, dmax / dmin,
+                p.max_relative_overlap, p.seconds, p.steps, p.neighbour_rebuilds, p.neighbour_updates, p.grid_levels, dmax / dmin,
                 dmax / p.box_length, 1e6 * p.seconds / (static_cast<double>(p.steps) * static_cast<double>(d.size())), p.pairs_per_sphere,
                 p.annealed ? "true" : "false", resos::kernels::contact_law_name(opt.contact_law));
     if (std::getenv("RESOS_CONTACTS")) {

@@ -50,7 +50,11 @@ void Engine::start_relax() {
 
 void Engine::move(const FireMove& m) {
   visit([&](auto& b) { b.move(s_, levels_, list_, m, level_disp_); });
-  if (list_.needs_rebuild(level_disp_, s_.scale, levels_)) build_list();
+  if (!list_.needs_rebuild(level_disp_, s_.scale, levels_)) return;
+  // The fastest few search again on the host; the device path rebuilds in full (its copies of
+  // the list are uploaded at builds).
+  if (std::holds_alternative<CpuBackend>(backend_) && list_.update_movers(s_, levels_, threads_)) return;
+  build_list();
 }
 
 }  // namespace resos::kernels

@@ -33,6 +33,8 @@ class Engine {
   const std::vector<GridLevel>& levels() const { return levels_; }
   const NeighbourList& list() const { return list_; }
   int threads() const { return threads_; }
+  // Partial list updates at a trip (NeighbourList::update_movers): 0 turns them off.
+  void set_list_mover_share(double share) { list_.set_mover_share(share); }
 
   // The random start at the current scale (initial_placement.hpp).
   void place(SplitMix& rng);

@@ -38,6 +38,8 @@ namespace {
 
 // Extra list entries per sphere that a widened skin of a sparse level pair may add.
 constexpr double kSparseEntries = 0.25;
+// Partial updates: at most this share of the spheres may be movers, or the list is rebuilt.
+constexpr double kMaxMovers = 0.01;
 // Spheres per chunk of the list build's dynamic schedule.
 constexpr std::size_t kBuildChunk = 512;
 // Cost of visiting one z-run of cells in a level search, in candidates tested: one state at
@@ -203,7 +205,120 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   y_ref_.assign(s.y.begin(), s.y.end());
   z_ref_.assign(s.z.begin(), s.z.end());
   scale_ref_ = s.scale;
+  slack_.assign(nl, 0.0);
   ++builds_;
+}
+
+bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& levels, int threads) {
+  const std::size_t n = s.size(), nl = levels.size();
+  if (mover_share_ <= 0.0 || slack_.size() != nl) return false;
+  std::vector<double> rest(nl, 0.0);
+  const std::vector<std::int32_t> movers = select_movers(s, levels, rest);
+  if (static_cast<double>(movers.size()) > kMaxMovers * static_cast<double>(n)) return false;
+  // With the movers reset, the others' d_i + d_j + S must leave a fifth of every skin.
+  std::vector<double> slack(nl);
+  for (std::size_t p = 0; p < nl; ++p) slack[p] = std::max(slack_[p], rest[p]);
+  const double growth = std::max(0.0, s.scale - scale_ref_);
+  for (std::size_t p = 0; p < nl; ++p)
+    for (std::size_t q = p; q < nl; ++q) {
+      const double sweep = growth * (levels[p].r_max + levels[q].r_max);
+      const double used = rest[p] + rest[q] + std::max(slack[p], slack[q]) + 2.0 * ref_error + sweep;
+      if (used >= 0.8 * scale_ref_ * skin_[p * nl + q]) return false;
+    }
+  splice_rows(search_movers(s, levels, movers));
+  for (const std::int32_t m : movers) {
+    const auto i = static_cast<std::size_t>(m);
+    x_ref_[i] = static_cast<float>(s.x[i]);
+    y_ref_[i] = static_cast<float>(s.y[i]);
+    z_ref_[i] = static_cast<float>(s.z[i]);
+  }
+  slack_ = std::move(slack);
+  split_ = weighted_splits(offset_, threads);
+  mark_touched_blocks(threads);
+  ++updates_;
+  return true;
+}
+
+std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, const std::vector<GridLevel>& levels,
+                                                       std::vector<double>& rest) {
+  const std::size_t n = s.size(), nl = levels.size();
+  // A level's allowance: the smallest skin of its pairs of levels, in unit-box lengths.
+  std::vector<double> allowance(nl, 0.0);
+  for (std::size_t p = 0; p < nl; ++p) {
+    double smallest = skin_[p * nl + p];
+    for (std::size_t q = 0; q < nl; ++q) smallest = std::min(smallest, skin_[std::min(p, q) * nl + std::max(p, q)]);
+    allowance[p] = mover_share_ * scale_ref_ * smallest;
+  }
+  mover_.assign(n, 0);
+  std::vector<std::int32_t> movers;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto p = static_cast<std::size_t>(level_of_[i]);
+    const double dx = min_image(s.x[i] - x_ref_[i]), dy = min_image(s.y[i] - y_ref_[i]), dz = min_image(s.z[i] - z_ref_[i]);
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz) + ref_error;
+    if (d > allowance[p]) {
+      mover_[i] = 1;
+      movers.push_back(static_cast<std::int32_t>(i));
+    } else {
+      rest[p] = std::max(rest[p], d);
+    }
+  }
+  return movers;
+}
+
+std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(const SphereState& s, std::vector<GridLevel>& levels,
+                                                                                const std::vector<std::int32_t>& movers) const {
+  const std::size_t nl = levels.size();
+  for (std::size_t q = 0; q < nl; ++q) {
+    double widest = 0.0;
+    for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
+    bin_level(s, levels[q], s.scale, widest);
+  }
+  std::vector<std::pair<std::int32_t, std::int32_t>> added;
+  std::vector<std::int32_t> found;
+  for (const std::int32_t m : movers) {
+    const auto i = static_cast<std::size_t>(m);
+    const auto p = static_cast<std::size_t>(level_of_[i]);
+    found.clear();
+    for (std::size_t q = 0; q < nl; ++q) search_level(s, levels[q], i, false, skin_[std::min(p, q) * nl + std::max(p, q)], found);
+    // Every pair once: a pair of two movers is the smaller one's to add.
+    for (const std::int32_t j : found)
+      if (j != m && !(mover_[static_cast<std::size_t>(j)] && j < m)) added.emplace_back(std::min(m, j), std::max(m, j));
+  }
+  std::stable_sort(added.begin(), added.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return added;
+}
+
+void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added) {
+  const std::size_t n = offset_.size() - 1;
+  // Forward, in place: each row keeps its pairs without a mover (writes never pass reads).
+  std::size_t kept = 0, row_begin = 0;
+  for (std::size_t r = 0; r < n; ++r) {
+    const std::size_t row_end = offset_[r + 1];
+    offset_[r] = kept;
+    if (!mover_[r])
+      for (std::size_t k = row_begin; k < row_end; ++k) {
+        const std::int32_t j = neighbour_[k];
+        neighbour_[kept] = j;
+        kept += !mover_[static_cast<std::size_t>(j)];
+      }
+    row_begin = row_end;
+  }
+  offset_[n] = kept;
+  // Backward: each row moves up by the added pairs of the rows before it and takes its own
+  // after its kept ones (the rows above are in place already, those below not yet moved).
+  neighbour_.resize(kept + added.size());
+  std::int32_t* nb = neighbour_.data();
+  std::size_t a = added.size();
+  for (std::size_t r = n; r-- > 0;) {
+    const std::size_t begin = offset_[r], end = offset_[r + 1];
+    std::size_t own = 0;
+    while (own < a && static_cast<std::size_t>(added[a - own - 1].first) == r) ++own;
+    const std::size_t shift = a - own;  // added pairs of the rows before r
+    std::copy_backward(nb + begin, nb + end, nb + end + shift);
+    for (std::size_t t = 0; t < own; ++t) nb[end + shift + t] = added[a - own + t].second;
+    offset_[r + 1] = end + shift + own;
+    a -= own;
+  }
 }
 
 void NeighbourList::mark_touched_blocks(int threads) {
@@ -381,7 +496,8 @@ bool NeighbourList::needs_rebuild(const std::vector<double>& displacement, doubl
     for (std::size_t q = p; q < nl; ++q) {
       const double sweep = growth * (levels[p].r_max + levels[q].r_max);
       moved_[p * nl + q] = (displacement[p] + displacement[q] + sweep) / scale_ref_;
-      trip = trip || displacement[p] + displacement[q] + 2.0 * ref_error + sweep >= scale_ref_ * skin_[p * nl + q];
+      const double slack = std::max(slack_[p], slack_[q]);
+      trip = trip || displacement[p] + displacement[q] + slack + 2.0 * ref_error + sweep >= scale_ref_ * skin_[p * nl + q];
     }
   if (!trip) return false;
   tripped_ = true;

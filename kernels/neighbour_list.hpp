@@ -23,8 +23,17 @@
 // once rebuilds are rare.
 //
 // Rebuild rule: a pair of levels p ≤ q can have missed a contact only once
-// D_p + D_q + Δscale·(r_max,p + r_max,q) ≥ scale_b·skin_pq, with D the largest displacement
-// in a level since the build and Δscale the radius growth since then.
+// D_p + D_q + S + Δscale·(r_max,p + r_max,q) ≥ scale_b·skin_pq, with D the largest displacement
+// in a level since each sphere's reference position, Δscale the radius growth since the build,
+// and S = max(S_p, S_q) the slack of partial updates (0 after a full build).
+//
+// Partial updates (update_movers, off unless a mover share is set): at a trip, the movers, the
+// few spheres that moved more than a share of their level's smallest skin, search again alone
+// in grids re-binned at the current positions; their pairs are replaced in the rows and their
+// reference positions reset. A pair was last looked at when the later of its two reference
+// positions was set; the other sphere was then a non-mover, within S_p of its own reference,
+// so since then the pair has moved apart by at most d_i + d_j + S. S_p is the largest
+// displacement a non-mover of level p had at a partial update since the full build.
 #include <cstddef>
 #include <cstdint>
 #include <utility>
@@ -62,6 +71,13 @@ class NeighbourList {
   // displacement since the build in each level (`displacement[q]`, unit-cube lengths).
   // Called once per minimiser step.
   bool needs_rebuild(const std::vector<double>& displacement, double scale, const std::vector<GridLevel>& levels);
+  // After a trip: the movers search again (header) and true, or false with nothing changed
+  // when a full build is due instead (off, too many movers, or a list that would trip again
+  // at once).
+  bool update_movers(const SphereState& s, std::vector<GridLevel>& levels, int threads);
+  // A sphere is a mover when it moved more than `share` of its level's smallest skin; 0: off.
+  void set_mover_share(double share) { mover_share_ = share; }
+  long updates() const { return updates_; }
   // Positions at the last build, in single precision (12 bytes per sphere less at 10^6 spheres):
   // a displacement measured against them is short by at most ref_error, which needs_rebuild adds.
   const std::vector<float>& x_ref() const { return x_ref_; }
@@ -112,6 +128,14 @@ class NeighbourList {
   // Appends the members j of one level within σ_ij + skin of sphere i (j > i if `same`).
   void search_level(const SphereState& s, const GridLevel& level, std::size_t i, bool same, double skin,
                     std::vector<std::int32_t>& out) const;
+  // Partial updates: the movers (flags in mover_) and each level's largest displacement of
+  // the others; the movers' pairs (lower index first) in the order found; the rows with the
+  // movers' old pairs taken out and these put in, in place.
+  std::vector<std::int32_t> select_movers(const SphereState& s, const std::vector<GridLevel>& levels,
+                                          std::vector<double>& rest);
+  std::vector<std::pair<std::int32_t, std::int32_t>> search_movers(const SphereState& s, std::vector<GridLevel>& levels,
+                                                                   const std::vector<std::int32_t>& movers) const;
+  void splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added);
 
   double kappa_;
   std::vector<std::size_t> offset_;
@@ -130,6 +154,10 @@ class NeighbourList {
   std::vector<double> moved_;           // D_p + D_q + growth of each level pair at the last check
   bool tripped_ = false;                // the list ran out (as opposed to a forced build)
   long builds_ = 0;
+  double mover_share_ = 0.0;
+  std::vector<double> slack_;           // S_p of each level (rule above)
+  std::vector<std::uint8_t> mover_;     // scratch of update_movers
+  long updates_ = 0;
 };
 
 // Cell of coordinate u in [0, 1) on a grid of n cells per dimension.

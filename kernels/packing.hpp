@@ -54,6 +54,10 @@ struct PackingOptions {
   double refine_step = 2e-3;            // relative φ step of the refinement after the growth stage
   long refine_budget = 2000;            // minimiser steps of one refinement trial before it counts as jammed
   bool refine_warm_start = true;        // a refinement trial below a jammed one starts from its relaxed state (else from the densest valid one)
+  // > 0: at a list trip, spheres that moved more than this share of their level's smallest skin
+  // search again alone (NeighbourList::update_movers, CPU only); 0: full rebuilds only. Off by
+  // default until its densities are checked over seeds (docs/experiments.md, session 16).
+  double list_mover_share = 0.0;
   // Annealed settle: growth holds the largest overlap near anneal_overlap, and the settle lowers
   // that bound by anneal_decay per step (down to anneal_floor, then by 1 % per step): a slow
   // deflation in which fines are squeezed into the voids of the coarse spheres while overlaps
@@ -88,6 +92,7 @@ struct Packing {
   double polydispersity = 0;            // std(d)/mean(d) of the sample
   long steps = 0;                       // minimiser steps
   long neighbour_rebuilds = 0;
+  long neighbour_updates = 0;           // partial list updates (list_mover_share > 0)
   double pairs_per_sphere = 0;          // Verlet list entries per sphere at the end
   int grid_levels = 0;                  // occupied levels of the hierarchical grid
   int threads = 1;

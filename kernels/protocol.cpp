@@ -206,6 +206,7 @@ JammingProtocol::JammingProtocol(std::span<const double> diameters, const Packin
   peak_ = phi_;
   s.scale = box_->scale_for(phi_);
   engine_.emplace(std::move(s), threads_, plan_);
+  engine_->set_list_mover_share(o_.list_mover_share);
   fire_.emplace(*engine_);
   // Placed once the scale is known: small centres stay out of large spheres.
   engine_->place(rng_);
@@ -332,6 +333,7 @@ Packing JammingProtocol::release() {
   out.polydispersity = polydispersity_;
   out.steps = steps_;
   out.neighbour_rebuilds = engine_->list().builds();
+  out.neighbour_updates = engine_->list().updates();
   out.pairs_per_sphere = static_cast<double>(engine_->list().pairs()) / static_cast<double>(n);
   out.grid_levels = static_cast<int>(engine_->levels().size());
   out.threads = threads_;

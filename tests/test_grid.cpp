@@ -422,6 +422,53 @@ TEST_CASE("grid: a sparse level's skin widens to its spheres' speed, missing no 
   CHECK(list.pairs() <= pairs_before + 200);
 }
 
+TEST_CASE("grid: partial updates of the movers keep every contact, each pair once in the lower row") {
+  // Every 150th sphere jumps 0.3 of the smallest radius per round (beyond its share of the
+  // skin), the others jitter by 0.01 of it: the trips are the movers', and update_movers
+  // replaces their pairs until the others' drift calls for a full build.
+  std::vector<double> r;
+  std::mt19937_64 rng(65);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < 1500; ++k) r.push_back(k % 5 == 0 ? 0.4 : 0.1 * (1.0 + u(rng)));
+  std::sort(r.begin(), r.end());
+  const double scale = scale_for(r, 0.55);
+  SphereState s = random_state(r, scale, 66);
+  std::vector<GridLevel> levels = make_levels(s.radius);
+  NeighbourList list(0.2);
+  CHECK_FALSE(list.update_movers(s, levels, 1));  // off by default
+  list.set_mover_share(0.25);
+  list.build(s, levels, 2);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const double unit = scale * levels[0].r_min;
+  int updates = 0, builds = 0, checks = 0;
+  for (int round = 0; round < 40; ++round) {
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const double a = (i % 150 == 7 ? 0.3 / std::sqrt(3.0) : 0.01) * unit;
+      s.x[i] += a * g(rng); s.y[i] += a * g(rng); s.z[i] += a * g(rng);
+      s.x[i] -= std::floor(s.x[i]); s.y[i] -= std::floor(s.y[i]); s.z[i] -= std::floor(s.z[i]);
+    }
+    std::vector<double> disp(levels.size(), 0.0);
+    for (std::size_t q = 0; q < levels.size(); ++q)
+      for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) {
+        const double dx = min_image(s.x[i] - list.x_ref()[i]), dy = min_image(s.y[i] - list.y_ref()[i]), dz = min_image(s.z[i] - list.z_ref()[i]);
+        disp[q] = std::max(disp[q], std::sqrt(dx * dx + dy * dy + dz * dz));
+      }
+    CAPTURE(round);
+    if (list.needs_rebuild(disp, s.scale, levels)) {
+      if (list.update_movers(s, levels, 2)) ++updates;
+      else list.build(s, levels, 2), ++builds;
+    }
+    const std::set<Pair> listed = list_pairs(list, s.size());  // no self pair, none twice
+    CHECK(missing(brute_contacts(s), listed) == 0);
+    for (std::size_t i = 0; i < s.size(); ++i)
+      for (std::size_t k = list.begin(i); k < list.end(i); ++k) CHECK(static_cast<std::size_t>(list.neighbours()[k]) > i);
+    ++checks;
+  }
+  CHECK(updates >= 5);
+  CHECK(builds >= 1);
+  CHECK(list.updates() == updates);
+}
+
 TEST_CASE("grid: the independent overlap check agrees with brute force") {
   std::mt19937_64 rng(71);
   std::uniform_real_distribution<double> u(0.0, 1.0);

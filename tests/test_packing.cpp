@@ -255,6 +255,33 @@ TEST_CASE("packing: same seed and thread count give the identical result to the 
   CHECK(other.packing_density == doctest::Approx(runs[0].packing_density).epsilon(0.01));
 }
 
+TEST_CASE("packing: partial list updates give a valid, reproducible packing of a broad sample") {
+  // 3000 spheres, diameters log-uniform over a factor 20 (rattlers among large spheres): the
+  // trips come from a few fast spheres, and update_movers answers most of them.
+  std::vector<double> d;
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < 3000; ++i) d.push_back(std::pow(20.0, u(rng)));
+  PackingOptions opt = fast_options(16);
+  opt.threads = 2;
+  opt.list_mover_share = 0.25;
+  const Packing a = pack(d, opt);
+  const Packing b = pack(d, opt);
+  check_valid(a, d);
+  CHECK(a.neighbour_updates > 0);
+  CHECK(a.x == b.x);  // bit for bit
+  CHECK(a.packing_density == b.packing_density);
+  CHECK(a.steps == b.steps);
+  CHECK(a.neighbour_updates == b.neighbour_updates);
+  // Against full rebuilds only: fewer builds, the same physics.
+  opt.list_mover_share = 0.0;
+  const Packing full = pack(d, opt);
+  check_valid(full, d);
+  CHECK(full.neighbour_updates == 0);
+  CHECK(a.neighbour_rebuilds < full.neighbour_rebuilds);
+  CHECK(a.packing_density == doctest::Approx(full.packing_density).epsilon(0.01));
+}
+
 TEST_CASE("packing: early stop at a target density") {
   const std::vector<double> d(300, 1.0);
   for (Accuracy accuracy : {Accuracy::fast, Accuracy::standard}) {

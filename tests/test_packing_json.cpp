@@ -39,6 +39,7 @@ const std::vector<Change> protocol_changes{
     {"max_kicks", [](auto& k) { k.max_kicks += 1; }},
     {"jam_ratio", [](auto& k) { k.jam_ratio *= 2; }},
     {"max_steps", [](auto& k) { k.max_steps += 1; }},
+    {"list_mover_share", [](auto& k) { k.list_mover_share = 0.25; }},
 };
 // Set per packing (seed, target) or where it runs (threads, device, host kernels, progress):
 // the same sample packs the same whatever they are, so a resume directory may mix them.
