@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <functional>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -67,15 +68,18 @@ TEST_CASE("packing_json: every protocol field of PackingOptions is in the JSON a
   const kernels::PackingOptions defaults;
   const nlohmann::json base = io::to_json(defaults);
   const std::string base_fingerprint = fingerprint_with(defaults);
-  CHECK(base.size() == protocol_changes.size());  // one key per protocol field, no more
+  // Keys written only when their feature is on (results made without it keep their keys).
+  const std::set<std::string> optional{"list_mover_share"};
+  CHECK(base.size() + optional.size() == protocol_changes.size());  // one key per protocol field, no more
   for (const auto& [name, change] : protocol_changes) {
     CAPTURE(name);
-    CHECK(base.contains(name));
+    CHECK(base.contains(name) != (optional.count(name) == 1));
     kernels::PackingOptions k = defaults;
     change(k);
     const nlohmann::json changed = io::to_json(k);
     CHECK(changed != base);
-    CHECK(changed.at(name) != base.at(name));
+    REQUIRE(changed.contains(name));
+    if (base.contains(name)) CHECK(changed.at(name) != base.at(name));
     CHECK(fingerprint_with(k) != base_fingerprint);
   }
   for (const auto& [name, change] : placement_changes) {
@@ -85,6 +89,6 @@ TEST_CASE("packing_json: every protocol field of PackingOptions is in the JSON a
     CHECK(io::to_json(k) == base);
     CHECK(fingerprint_with(k) == base_fingerprint);
   }
-  // Every field is one of the two lists (18 + 6 = the fields of PackingOptions today).
-  CHECK(protocol_changes.size() + placement_changes.size() == 24);
+  // Every field is one of the two lists (19 + 6 = the fields of PackingOptions today).
+  CHECK(protocol_changes.size() + placement_changes.size() == 25);
 }
