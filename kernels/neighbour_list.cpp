@@ -211,7 +211,9 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
 
 bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& levels, int threads) {
   const std::size_t n = s.size(), nl = levels.size();
-  if (mover_share_ <= 0.0 || slack_.size() != nl) return false;
+  // Only at a scale at least the build's: a pair looked at now then keeps a gap of at least
+  // scale_b·skin, and the rule's growth term, counted from the build, covers any later growth.
+  if (mover_share_ <= 0.0 || slack_.size() != nl || s.scale < scale_ref_) return false;
   std::vector<double> rest(nl, 0.0);
   const std::vector<std::int32_t> movers = select_movers(s, levels, rest);
   if (static_cast<double>(movers.size()) > kMaxMovers * static_cast<double>(n)) return false;
