@@ -33,7 +33,9 @@
 // reference positions reset. A pair was last looked at when the later of its two reference
 // positions was set; the other sphere was then a non-mover, within S_p of its own reference,
 // so since then the pair has moved apart by at most d_i + d_j + S. S_p is the largest
-// displacement a non-mover of level p had at a partial update since the full build.
+// displacement a non-mover of level p had at a partial update since the full build. Updates
+// run only at a scale at least the build's, so that the growth term counted from the build
+// covers every pair looked at since.
 #include <cstddef>
 #include <cstdint>
 #include <utility>
