@@ -174,11 +174,7 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   const std::size_t n = s.size();
   const std::size_t nl = levels.size();
   adapt_skins(levels, s.scale);
-  for (std::size_t q = 0; q < nl; ++q) {
-    double widest = 0.0;
-    for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
-    bin_level(s, levels[q], s.scale, widest);
-  }
+  bin_levels(s, levels);
   choose_search_sides(levels, s.scale);
   // Level of each sphere index (levels are contiguous ranges).
   level_of_.resize(n);
@@ -270,11 +266,7 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
 std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(const SphereState& s, std::vector<GridLevel>& levels,
                                                                                 const std::vector<std::int32_t>& movers) const {
   const std::size_t nl = levels.size();
-  for (std::size_t q = 0; q < nl; ++q) {
-    double widest = 0.0;
-    for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
-    bin_level(s, levels[q], s.scale, widest);
-  }
+  bin_levels(s, levels);
   std::vector<std::pair<std::int32_t, std::int32_t>> added;
   std::vector<std::int32_t> found;
   for (const std::int32_t m : movers) {
@@ -320,6 +312,15 @@ void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::i
     for (std::size_t t = 0; t < own; ++t) nb[end + shift + t] = added[a - own + t].second;
     offset_[r + 1] = end + shift + own;
     a -= own;
+  }
+}
+
+void NeighbourList::bin_levels(const SphereState& s, std::vector<GridLevel>& levels) const {
+  const std::size_t nl = levels.size();
+  for (std::size_t q = 0; q < nl; ++q) {
+    double widest = 0.0;
+    for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
+    bin_level(s, levels[q], s.scale, widest);
   }
 }
 

@@ -115,6 +115,8 @@ class NeighbourList {
  private:
   // Skins of the level pairs for this build, from how far the last list's spheres moved.
   void adapt_skins(const std::vector<GridLevel>& levels, double scale);
+  // Every level binned at the current positions, cells sized for its widest skin.
+  void bin_levels(const SphereState& s, std::vector<GridLevel>& levels) const;
   // touched_ from the split and the neighbours (after both are built).
   void mark_touched_blocks(int threads);
   // For each pair of levels p < q, whether its pairs are found from level q's spheres
