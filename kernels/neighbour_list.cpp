@@ -218,11 +218,8 @@ bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& 
   for (std::size_t p = 0; p < nl; ++p) slack[p] = std::max(slack_[p], rest[p]);
   const double growth = std::max(0.0, s.scale - scale_ref_);
   for (std::size_t p = 0; p < nl; ++p)
-    for (std::size_t q = p; q < nl; ++q) {
-      const double sweep = growth * (levels[p].r_max + levels[q].r_max);
-      const double used = rest[p] + rest[q] + std::max(slack[p], slack[q]) + 2.0 * ref_error + sweep;
-      if (used >= 0.8 * scale_ref_ * skin_[p * nl + q]) return false;
-    }
+    for (std::size_t q = p; q < nl; ++q)
+      if (gap_used(levels, p, q, rest, slack, growth) >= 0.8 * scale_ref_ * skin_[p * nl + q]) return false;
   splice_rows(search_movers(s, levels, movers));
   for (const std::int32_t m : movers) {
     const auto i = static_cast<std::size_t>(m);
@@ -488,6 +485,12 @@ void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel
   }
 }
 
+double NeighbourList::gap_used(const std::vector<GridLevel>& levels, std::size_t p, std::size_t q, const std::vector<double>& moved,
+                               const std::vector<double>& slack, double growth) {
+  const double sweep = growth * (levels[p].r_max + levels[q].r_max);
+  return moved[p] + moved[q] + std::max(slack[p], slack[q]) + 2.0 * ref_error + sweep;
+}
+
 bool NeighbourList::needs_rebuild(const std::vector<double>& displacement, double scale,
                                   const std::vector<GridLevel>& levels) {
   ++steps_;
@@ -499,8 +502,7 @@ bool NeighbourList::needs_rebuild(const std::vector<double>& displacement, doubl
     for (std::size_t q = p; q < nl; ++q) {
       const double sweep = growth * (levels[p].r_max + levels[q].r_max);
       moved_[p * nl + q] = (displacement[p] + displacement[q] + sweep) / scale_ref_;
-      const double slack = std::max(slack_[p], slack_[q]);
-      trip = trip || displacement[p] + displacement[q] + slack + 2.0 * ref_error + sweep >= scale_ref_ * skin_[p * nl + q];
+      trip = trip || gap_used(levels, p, q, displacement, slack_, growth) >= scale_ref_ * skin_[p * nl + q];
     }
   if (!trip) return false;
   tripped_ = true;

@@ -115,6 +115,10 @@ class NeighbourList {
  private:
   // Skins of the level pairs for this build, from how far the last list's spheres moved.
   void adapt_skins(const std::vector<GridLevel>& levels, double scale);
+  // How much of the gap of levels p ≤ q may be used up (the rebuild rule's left side):
+  // moved[p] + moved[q] + max(S_p, S_q) + the references' error + the growth's sweep.
+  static double gap_used(const std::vector<GridLevel>& levels, std::size_t p, std::size_t q, const std::vector<double>& moved,
+                         const std::vector<double>& slack, double growth);
   // Every level binned at the current positions, cells sized for its widest skin.
   void bin_levels(const SphereState& s, std::vector<GridLevel>& levels) const;
   // touched_ from the split and the neighbours (after both are built).
