@@ -240,8 +240,8 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
   // A level's allowance: the smallest skin of its pairs of levels, in unit-box lengths.
   std::vector<double> allowance(nl, 0.0);
   for (std::size_t p = 0; p < nl; ++p) {
-    double smallest = skin_[p * nl + p];
-    for (std::size_t q = 0; q < nl; ++q) smallest = std::min(smallest, skin_[std::min(p, q) * nl + std::max(p, q)]);
+    double smallest = pair_skin(p, p, nl);
+    for (std::size_t q = 0; q < nl; ++q) smallest = std::min(smallest, pair_skin(p, q, nl));
     allowance[p] = mover_share_ * scale_ref_ * smallest;
   }
   mover_.assign(n, 0);
@@ -270,7 +270,7 @@ std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(
     const auto i = static_cast<std::size_t>(m);
     const auto p = static_cast<std::size_t>(level_of_[i]);
     found.clear();
-    for (std::size_t q = 0; q < nl; ++q) search_level(s, levels[q], i, false, skin_[std::min(p, q) * nl + std::max(p, q)], found);
+    for (std::size_t q = 0; q < nl; ++q) search_level(s, levels[q], i, false, pair_skin(p, q, nl), found);
     // Every pair once: a pair of two movers is the smaller one's to add.
     for (const std::int32_t j : found)
       if (j != m && !(mover_[static_cast<std::size_t>(j)] && j < m)) added.emplace_back(std::min(m, j), std::max(m, j));

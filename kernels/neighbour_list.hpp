@@ -36,6 +36,7 @@
 // displacement a non-mover of level p had at a partial update since the full build. Updates
 // run only at a scale at least the build's, so that the growth term counted from the build
 // covers every pair looked at since.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <utility>
@@ -119,6 +120,8 @@ class NeighbourList {
   // moved[p] + moved[q] + max(S_p, S_q) + the references' error + the growth's sweep.
   static double gap_used(const std::vector<GridLevel>& levels, std::size_t p, std::size_t q, const std::vector<double>& moved,
                          const std::vector<double>& slack, double growth);
+  // The skin of the pair of levels p and q in either order (skin_ holds p ≤ q).
+  double pair_skin(std::size_t p, std::size_t q, std::size_t nl) const { return skin_[std::min(p, q) * nl + std::max(p, q)]; }
   // Every level binned at the current positions, cells sized for its widest skin.
   void bin_levels(const SphereState& s, std::vector<GridLevel>& levels) const;
   // touched_ from the split and the neighbours (after both are built).
