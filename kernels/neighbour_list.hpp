@@ -27,7 +27,7 @@
 // in a level since each sphere's reference position, Δscale the radius growth since the build,
 // and S = max(S_p, S_q) the slack of partial updates (0 after a full build).
 //
-// Partial updates (update_movers, off unless a mover share is set): at a trip, the movers, the
+// Partial updates (update_movers, on unless the mover share is 0): at a trip, the movers, the
 // few spheres that moved more than a share of their level's smallest skin, search again alone
 // in grids re-binned at the current positions; their pairs are replaced in the rows and their
 // reference positions reset. A pair was last looked at when the later of its two reference

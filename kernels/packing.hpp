@@ -55,9 +55,9 @@ struct PackingOptions {
   long refine_budget = 2000;            // minimiser steps of one refinement trial before it counts as jammed
   bool refine_warm_start = true;        // a refinement trial below a jammed one starts from its relaxed state (else from the densest valid one)
   // > 0: at a list trip, spheres that moved more than this share of their level's smallest skin
-  // search again alone (NeighbourList::update_movers, CPU only); 0: full rebuilds only. Off by
-  // default until its densities are checked over seeds (docs/experiments.md, session 16).
-  double list_mover_share = 0.0;
+  // search again alone (NeighbourList::update_movers, CPU only); 0: full rebuilds only. The
+  // densities agree with full rebuilds over seeds (docs/experiments.md, 2026-12-21).
+  double list_mover_share = 0.25;
   // Annealed settle: growth holds the largest overlap near anneal_overlap, and the settle lowers
   // that bound by anneal_decay per step (down to anneal_floor, then by 1 % per step): a slow
   // deflation in which fines are squeezed into the voids of the coarse spheres while overlaps

@@ -1,7 +1,8 @@
 // Behaviour kept through refactoring: fixed seeds give the packings and the estimate recorded,
 // to the last bit: the four packings re-recorded for the warm-started refinement (issue 15),
 // the mixed ones and the estimate again when pairs of levels began to be searched from the
-// larger side (the forces' summation order changed; docs/experiments.md, 2026-12-18). The bits
+// larger side (the forces' summation order changed; docs/experiments.md, 2026-12-18), and all
+// of them when partial list updates were turned on (the rows' order changed; 2026-12-21). The bits
 // depend on the build: whether the compiler contracts a·b + c into FMA instructions and how wide
 // it vectorises (omp simd reductions), so there are two sets: native Release builds on an FMA
 // machine, and portable Release builds (RESOS_NATIVE=OFF; scripts/test.sh runs one). The
@@ -108,17 +109,17 @@ std::vector<double> log_uniform(std::size_t n, double ratio, std::uint64_t seed)
 
 TEST_CASE("golden: monodisperse 10^4, standard preset, seed 1" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(std::vector<double>(10000, 1.0), standard(1));
-  check_golden(p, {0x1.48bd2814f85fp-1, 3008, 0x7f1b55ac3c37d0ceULL}, {0x1.48aaca7b13731p-1, 3372, 0x90bd411bf8d1fed2ULL});
+  check_golden(p, {0x1.48b015529c742p-1, 3778, 0x309d5f8d80976663ULL}, {0x1.48c5ed344d11cp-1, 3488, 0x831625fe17fc1188ULL});
 }
 
 TEST_CASE("golden: log-normal 0.3 10^4, standard preset, seed 2" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(lognormal(10000, 0.3, 7), standard(2));
-  check_golden(p, {0x1.544fd44df0acap-1, 2863, 0xb676477d39674f7fULL}, {0x1.544c4e32f5628p-1, 3004, 0x386db67b3510733cULL});
+  check_golden(p, {0x1.545b5fa96857p-1, 3216, 0x44c5490223056558ULL}, {0x1.5466307c3501bp-1, 2784, 0x3c175015d2083cf7ULL});
 }
 
 TEST_CASE("golden: size ratio 1000 (log-uniform) 2·10^4, standard preset, seed 3" * doctest::skip(sanitize_build)) {
   const auto p = kernels::pack(log_uniform(20000, 1000.0, 9), standard(3));
-  check_golden(p, {0x1.59d69a55eb4b2p-1, 3395, 0xd37ee6d7e6ade52eULL}, {0x1.59aa2938ab2c9p-1, 3613, 0xdbfa6880b1c05775ULL});
+  check_golden(p, {0x1.59ee52f8670dcp-1, 3182, 0x8b8f4c8465a6b2a9ULL}, {0x1.598c79a4383fcp-1, 3248, 0xc5e77981f8874dc6ULL});
 }
 
 TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0.51), standard preset" * doctest::skip(sanitize_build)) {
@@ -132,7 +133,7 @@ TEST_CASE("golden: Fuller3's fraction-1 sample at N = 10^4 (6 fractions, K/N = 0
   const FractionSetup& f1 = *setup.nonempty().front();
   const FractionSample sample = make_fraction_sample(psd, f1, o.n, sampling_offset(1, 0, f1.index));
   const auto p = kernels::pack(sample.diameter, standard(packing_seed(1, 0, f1.index)));
-  check_golden(p, {0x1.71aec563ad49cp-1, 4951, 0x96bf7ee763e70842ULL}, {0x1.70dde2bab1358p-1, 4559, 0xf91ce39ac06d63c8ULL});
+  check_golden(p, {0x1.7179e9290848dp-1, 4994, 0x1c32a06d322f2dc2ULL}, {0x1.70de3dadd6ccp-1, 5052, 0x747d717720291404ULL});
 }
 
 TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, one thread)" * doctest::skip(sanitize_build)) {
@@ -155,8 +156,8 @@ TEST_CASE("golden: estimate of the wide example at N = 5000 (CLI, fast preset, o
   char line[120];
   std::snprintf(line, sizeof line, "{%a, 0x%016llxULL}", mean, static_cast<unsigned long long>(h));
   CAPTURE(line);
-  const double golden_mean = fma_build ? 0x1.e5a36b4bb78a7p-1 : 0x1.e5dea2f6a1cedp-1;
-  const std::uint64_t golden_hash = fma_build ? 0x3411fd9ad1f3d676ULL : 0x7dc15ee368b3db0cULL;
+  const double golden_mean = fma_build ? 0x1.e598062608c5fp-1 : 0x1.e6d059ea04ed6p-1;
+  const std::uint64_t golden_hash = fma_build ? 0x6e1349b97079a6f8ULL : 0xb0b0bc8f7756d0f5ULL;
   CHECK(mean == golden_mean);
   CHECK(h == golden_hash);
 }

@@ -40,7 +40,7 @@ const std::vector<Change> protocol_changes{
     {"max_kicks", [](auto& k) { k.max_kicks += 1; }},
     {"jam_ratio", [](auto& k) { k.jam_ratio *= 2; }},
     {"max_steps", [](auto& k) { k.max_steps += 1; }},
-    {"list_mover_share", [](auto& k) { k.list_mover_share = 0.25; }},
+    {"list_mover_share", [](auto& k) { k.list_mover_share = 0.5; }},
 };
 // Set per packing (seed, target) or where it runs (threads, device, host kernels, progress):
 // the same sample packs the same whatever they are, so a resume directory may mix them.
@@ -68,20 +68,23 @@ TEST_CASE("packing_json: every protocol field of PackingOptions is in the JSON a
   const kernels::PackingOptions defaults;
   const nlohmann::json base = io::to_json(defaults);
   const std::string base_fingerprint = fingerprint_with(defaults);
-  // Keys written only when their feature is on (results made without it keep their keys).
-  const std::set<std::string> optional{"list_mover_share"};
-  CHECK(base.size() + optional.size() == protocol_changes.size());  // one key per protocol field, no more
+  CHECK(base.size() == protocol_changes.size());  // one key per protocol field, no more
   for (const auto& [name, change] : protocol_changes) {
     CAPTURE(name);
-    CHECK(base.contains(name) != (optional.count(name) == 1));
+    CHECK(base.contains(name));
     kernels::PackingOptions k = defaults;
     change(k);
     const nlohmann::json changed = io::to_json(k);
     CHECK(changed != base);
     REQUIRE(changed.contains(name));
-    if (base.contains(name)) CHECK(changed.at(name) != base.at(name));
+    CHECK(changed.at(name) != base.at(name));
     CHECK(fingerprint_with(k) != base_fingerprint);
   }
+  // Partial list updates off: the key is left out, as results made before they existed wrote it.
+  kernels::PackingOptions full_builds = defaults;
+  full_builds.list_mover_share = 0.0;
+  CHECK_FALSE(io::to_json(full_builds).contains("list_mover_share"));
+  CHECK(fingerprint_with(full_builds) != base_fingerprint);
   for (const auto& [name, change] : placement_changes) {
     CAPTURE(name);
     kernels::PackingOptions k = defaults;
