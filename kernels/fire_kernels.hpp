@@ -46,13 +46,6 @@ inline FirePower fire_power_range(std::size_t begin, std::size_t end, const Forc
   return {P, vv, aa, ff};
 }
 
-// Squared displacement of sphere i since the list build (reference positions in single precision).
-inline double displacement2_sphere(std::size_t i, const double* px, const double* py, const double* pz, const float* xr,
-                                   const float* yr, const float* zr) {
-  const double dx = min_image(px[i] - xr[i]), dy = min_image(py[i] - yr[i]), dz = min_image(pz[i] - zr[i]);
-  return dx * dx + dy * dy + dz * dz;
-}
-
 // The move pass for sphere i: velocity step, mixing, position step, wrap into [0, 1); returns
 // the squared displacement since the list build. A sphere without contacts (km = 0) stops: no
 // force to follow, and a rattler in flight would only force list rebuilds.

@@ -246,10 +246,11 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
   }
   mover_.assign(n, 0);
   std::vector<std::int32_t> movers;
+  const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data();
+  const float *xr = x_ref_.data(), *yr = y_ref_.data(), *zr = z_ref_.data();
   for (std::size_t i = 0; i < n; ++i) {
     const auto p = static_cast<std::size_t>(level_of_[i]);
-    const double dx = min_image(s.x[i] - x_ref_[i]), dy = min_image(s.y[i] - y_ref_[i]), dz = min_image(s.z[i] - z_ref_[i]);
-    const double d = std::sqrt(dx * dx + dy * dy + dz * dz) + ref_error;
+    const double d = std::sqrt(displacement2_sphere(i, px, py, pz, xr, yr, zr)) + ref_error;
     if (d > allowance[p]) {
       mover_[i] = 1;
       movers.push_back(static_cast<std::int32_t>(i));

@@ -180,4 +180,12 @@ inline int cell_of(double u, int n) {
 // Minimum-image difference in the unit cube.
 inline double min_image(double d) { return d - __builtin_nearbyint(d); }
 
+// Squared displacement of sphere i since its reference position (single precision): the
+// minimiser's move pass and the partial update's choice of movers.
+inline double displacement2_sphere(std::size_t i, const double* px, const double* py, const double* pz, const float* xr,
+                                   const float* yr, const float* zr) {
+  const double dx = min_image(px[i] - xr[i]), dy = min_image(py[i] - yr[i]), dz = min_image(pz[i] - zr[i]);
+  return dx * dx + dy * dy + dz * dz;
+}
+
 }  // namespace resos::kernels
