@@ -93,8 +93,8 @@ void print_packing(const PackArgs& a, const Mixture& mixture, const kernels::Pac
   if (p.upper_bound > 0) std::printf("jammed at          %.5f  (densest trial that could not be relaxed)\n", p.upper_bound);
   std::printf("max overlap        %s of R_i + R_j (tolerance %s, independent check)\n", g(p.max_relative_overlap, 3).c_str(), g(a.overlap, 3).c_str());
   std::printf("box edge           %s %s, d_max/L = %.4f\n", g(p.box_length, 6).c_str(), mixture.unit.c_str(), s.d_max / p.box_length);
-  std::printf("time               %.2f s (%ld minimiser steps, %ld neighbour-list builds, %d threads, %d grid levels)\n", seconds, p.steps,
-              p.neighbour_rebuilds, p.threads, p.grid_levels);
+  std::printf("time               %.2f s (%ld minimiser steps, %ld neighbour-list builds + %ld partial updates, %d threads, %d grid levels)\n",
+              seconds, p.steps, p.neighbour_rebuilds, p.neighbour_updates, p.threads, p.grid_levels);
   std::printf("device             %s\n", p.device.c_str());
   if (!p.device_note.empty()) std::printf("                   %s\n", p.device_note.c_str());
   for (const auto& w : p.warnings) std::printf("warning            %s\n", w.c_str());
@@ -148,6 +148,7 @@ void write_pack_json(const PackArgs& a, const Mixture& mixture, const kernels::P
   j["dmax_over_l"] = s.d_max / p.box_length;
   j["steps"] = p.steps;
   j["neighbour_rebuilds"] = p.neighbour_rebuilds;
+  j["neighbour_updates"] = p.neighbour_updates;
   j["grid_levels"] = p.grid_levels;
   j["device"] = p.device;
   j["device_requested"] = a.device;

@@ -118,6 +118,8 @@ TEST_CASE("pack_cli: the JSON holds the contract keys, φ = sphere volume / L³,
   CHECK(k.at("packing_density").get<double>() == phi);
   CHECK(k.at("box_length").get<double>() == L);
   CHECK(k.at("steps").get<long>() == j.at("steps").get<long>());
+  CHECK(j.at("neighbour_updates").get<long>() >= 0);
+  CHECK(k.at("neighbour_updates").get<long>() == j.at("neighbour_updates").get<long>());
   const Run other = run(pack_command(example("monodisperse.toml"), "--n 300 --seed 8 --threads 1 --accuracy fast --quiet --json '" +
                                                                      (dir.path / "out.json").string() + "'"),
                         dir.path);
