@@ -177,7 +177,10 @@ TEST_CASE("offload: device kernels on the host give the CPU packing bit for bit 
   for (const bool poly : {false, true}) {
     CAPTURE(poly);
     const std::vector<double> d = poly ? lognormal_sample(500, 9) : std::vector<double>(500, 1.0);
-    const PackingOptions cpu_options = one_thread(21);
+    // The device path rebuilds its list in full at every trip: the CPU path compared with it
+    // does the same (partial list updates off).
+    PackingOptions cpu_options = one_thread(21);
+    cpu_options.list_mover_share = 0.0;
     PackingOptions dev_options = cpu_options;
     dev_options.force_device_kernels = true;
     const Packing a = pack(d, cpu_options);
@@ -192,6 +195,7 @@ TEST_CASE("offload: device kernels on the host give the CPU packing bit for bit 
     CHECK(b.upper_bound == a.upper_bound);
     CHECK(b.steps == a.steps);
     CHECK(b.neighbour_rebuilds == a.neighbour_rebuilds);
+    CHECK(b.neighbour_updates == 0);
     CHECK(b.max_relative_overlap == a.max_relative_overlap);
     CHECK(b.max_relative_overlap <= 1e-4);
     CHECK(b.x == a.x);
