@@ -30,9 +30,10 @@
 // Partial updates (update_movers, with a mover share > 0; the protocol's default is 0.25): at a
 // trip, the movers, the few spheres that moved more than a share of their level's smallest
 // skin, search again alone in grids re-binned at the current positions; their pairs are
-// replaced in the rows and their reference positions reset. A pair was last looked at when the later of its two reference
-// positions was set; the other sphere was then a non-mover, within S_p of its own reference,
-// so since then the pair has moved apart by at most d_i + d_j + S. S_p is the largest
+// replaced in the rows and their reference positions reset. A pair was last looked at when
+// the later of its two reference positions was set; the other sphere was then a non-mover,
+// within S_p of its own reference, so since then the pair has moved apart by at most
+// d_i + d_j + S. S_p is the largest
 // displacement a non-mover of level p had at a partial update since the full build. Updates
 // run only at a scale at least the build's, so that the growth term counted from the build
 // covers every pair looked at since.

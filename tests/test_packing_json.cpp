@@ -3,7 +3,6 @@
 #include <doctest/doctest.h>
 
 #include <functional>
-#include <set>
 #include <string>
 #include <utility>
 #include <vector>
