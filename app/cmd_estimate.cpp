@@ -60,7 +60,12 @@ struct SetupArgs {
   std::string boundary_ratio;
   double density_guess = default_density_guess;
   bool no_boundary = false;
+  double box_target = default_box_target;
+  std::size_t sphere_budget = default_sphere_budget;
   std::string json;
+  CLI::Option* n_option = nullptr;
+  CLI::Option* box_target_option = nullptr;
+  CLI::Option* sphere_budget_option = nullptr;
   CLI::Option* fractions_option = nullptr;
   CLI::Option* active_share_option = nullptr;
   CLI::Option* beta_option = nullptr;
@@ -102,7 +107,13 @@ std::vector<double> parse_list(const std::string& text) {
 void add_setup_options(CLI::App* cmd, SetupArgs& a) {
   using checks::Bound;
   constexpr double huge = std::numeric_limits<double>::max();
-  cmd->add_option("--n", a.n, "spheres per packing N (default 50000)")->transform(checks::integer(2, 100'000'000));
+  a.n_option = cmd->add_option("--n", a.n, "spheres per packing N (default 50000, raised per sample to the box target; given, every sample holds N)")
+                   ->transform(checks::integer(2, 100'000'000));
+  a.box_target_option = cmd->add_option("--box-target", a.box_target,
+                                         "expected d_max/L a sample is given more spheres to reach, in (0, 0.5] (default 0.2 without --n)")
+                            ->check(checks::real(0.0, Bound::open, 0.5, Bound::closed));
+  a.sphere_budget_option = cmd->add_option("--sphere-budget", a.sphere_budget, "most spheres the samples of one repetition hold under the box target (default 500000)")
+                               ->transform(checks::integer(2, 1'000'000'000));
   a.fractions_option = cmd->add_option("--fractions", a.fractions, "number of fractions m")->transform(checks::integer(1, max_fractions));
   a.active_share_option = cmd->add_option("--active-share", a.active_share, "active share K/N in (0, 1) (default 0.5 when m is not given)")
                               ->check(checks::real(0.0, Bound::open, 1.0, Bound::open));
@@ -136,6 +147,9 @@ SetupOptions setup_options(const SetupArgs& a) {
   if (!a.boundary_ratio.empty()) o.boundary_ratio = parse_ratio(a.boundary_ratio);
   o.density_guess = a.density_guess;
   o.no_boundary = a.no_boundary;
+  // docs/method.md §2, "Spheres per sample": on by default; a given --n alone fixes every sample at N
+  if (!a.n_option->count() || a.box_target_option->count() || a.sphere_budget_option->count()) o.box_target = a.box_target;
+  o.sphere_budget = a.sphere_budget;
   return o;
 }
 
@@ -151,16 +165,19 @@ void print_setup(const Mixture& mixture, const std::string& path, const Setup& s
   std::printf("  largest class in the last sample: %s spheres on average; windows: expected d_max/L ≤ %s (L³ = V/%s)%s\n",
               g(s.beta_effective).c_str(), g(s.dmax_over_l_limit).c_str(), g(s.density_guess).c_str(),
               s.no_boundary ? "; no boundary spheres" : "");
-  std::printf("  %4s %11s %11s %10s %9s %9s %10s %10s %8s %7s %7s\n", "i", "t_{i-1}", "t_i", "p_i", "active", "boundary", "d_min", "d_max",
-              "ratio", "rho", "dmax/L");
+  if (s.box_target > 0)
+    std::printf("  spheres per sample: N or more, to an expected d_max/L of %s, %zu in all (sphere budget %zu)\n", g(s.box_target).c_str(), s.spheres,
+                s.sphere_budget);
+  std::printf("  %4s %11s %11s %10s %9s %9s %10s %10s %8s %7s %7s %9s\n", "i", "t_{i-1}", "t_i", "p_i", "active", "boundary", "d_min", "d_max",
+              "ratio", "rho", "dmax/L", "spheres");
   for (const auto& f : s.fraction) {
     if (f.empty) {
       std::printf("  %4d %11s %11s %10s  %s\n", f.index, g(f.lower, 5).c_str(), g(f.upper, 5).c_str(), "0", f.merged ? "(merged into the next)" : "(empty)");
       continue;
     }
-    std::printf("  %4d %11s %11s %10s %9.1f %9.1f %10s %10s %8s %7s %7s%s\n", f.index, g(f.lower, 5).c_str(), g(f.upper, 5).c_str(),
+    std::printf("  %4d %11s %11s %10s %9.1f %9.1f %10s %10s %8s %7s %7s %9zu%s\n", f.index, g(f.lower, 5).c_str(), g(f.upper, 5).c_str(),
                 g(f.p).c_str(), f.expected_active, f.expected_boundary, g(f.d_min, 5).c_str(), g(f.d_max, 5).c_str(), g(f.size_ratio).c_str(),
-                g(f.boundary_ratio, 3).c_str(), g(f.expected_dmax_over_l, 3).c_str(), f.over_limit ? " !" : "");
+                g(f.boundary_ratio, 3).c_str(), g(f.expected_dmax_over_l, 3).c_str(), f.n, f.over_limit ? " !" : "");
   }
   for (const auto& note : s.notes) std::printf("  note: %s\n", note.c_str());
 }
@@ -366,7 +383,7 @@ std::function<void(const FractionPacking&)> snapshot_writer(const EstimateArgs& 
                            {"lower", p.fraction.lower},                {"upper", p.fraction.upper},
                            {"p", p.fraction.p},                        {"boundary_ratio", p.fraction.boundary_ratio},
                            {"packing_density", p.packing.packing_density}, {"local_density", p.outcome.local_density},
-                           {"seed", static_cast<double>(a.seed)},      {"n", static_cast<double>(setup.n)}};
+                           {"seed", static_cast<double>(a.seed)},      {"n", static_cast<double>(p.fraction.n)}};
     io::write_snapshot(snapshot_file(a, p.outcome.repetition, p.outcome.fraction), s);
   };
 }
@@ -435,7 +452,10 @@ void print_report(const EstimateResult& r, const Setup& setup, double seconds) {
 
 // The command line as given, beside the estimate in the JSON.
 json inputs_json(const EstimateArgs& a) {
+  const bool box = !a.n_option->count() || a.box_target_option->count() || a.sphere_budget_option->count();
   return {{"n", a.n},
+          {"box_target", box ? json(a.box_target) : json(nullptr)},
+          {"sphere_budget", box ? json(a.sphere_budget) : json(nullptr)},
           {"fractions", a.fractions_option->count() ? json(a.fractions) : json(nullptr)},
           {"active_share", a.active_share_option->count() ? json(a.active_share) : json(nullptr)},
           {"beta", a.beta_option->count() ? json(a.beta) : json(nullptr)},

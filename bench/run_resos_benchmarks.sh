@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # RESOS benchmarks of the estimate issue; writes bench/results/resos-*.json and a log.
 # Usage: bash bench/run_resos_benchmarks.sh [BUILD_DIR] [section ...]
-# sections: fuller fuller_fast jobs fuller3_045 fuller3_m fuller3_1e6 fuller_1e6 fuller_naive wide wide_fast wide_200k fuller3_direct convergence preset_n fuller_1e6_standard window wide_window wide_convergence wide_ratio glass_default (default: fuller fuller_naive wide)
+# sections: fuller fuller_fast jobs fuller3_045 fuller3_m fuller3_1e6 fuller_1e6 fuller_naive wide wide_fast wide_200k fuller3_direct convergence preset_n fuller_1e6_standard window wide_window wide_convergence wide_ratio glass_default default_1e6 (default: fuller fuller_naive wide)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 build=${1:-build}; shift || true
@@ -17,8 +17,10 @@ for s in $sections; do
   case $s in
     fuller)        # the original study's setup: N = 50 000, 6 fractions, active share 0.51
       for m in fuller1 fuller2 fuller3; do run "$m" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-5} --seed 1; done ;;
-    glass_default) # the six glass-bead mixtures with the default settings (N = 50 000, default setup, standard), R = 3
-      for m in fuller1 fuller2 fuller3 bidisperse1 bidisperse2 tridisperse; do run "$m-default" estimate examples/$m.toml --repeat ${REPEAT:-3} --seed 1; done ;;
+    glass_default) # the six glass-bead mixtures with the default settings (N = 50 000 raised per sample to the box target, default setup, standard), R = 3
+      for m in ${GLASS:-fuller1 fuller2 fuller3 bidisperse1 bidisperse2 tridisperse}; do run "$m-default" estimate examples/$m.toml --repeat ${REPEAT:-3} --seed 1; done ;;
+    default_1e6)   # the reference of the default estimate: Fuller1-3 with the default setup at N = 10^6 (a given --n: every sample holds 10^6), R = 1
+      for m in ${DEFAULT_1E6:-fuller1 fuller2 fuller3}; do run "$m-default-n1000000" estimate examples/$m.toml --n 1000000 --seed 1; done ;;
     fuller_fast)   # the same with the fast preset (the preset of the N = 10^6 runs below)
       for m in fuller1 fuller2 fuller3; do run "$m-fast" estimate examples/$m.toml --n 50000 --fractions 6 --active-share 0.51 --repeat ${REPEAT:-5} --seed 1 --accuracy fast; done ;;
     jobs)          # repetitions side by side (--jobs 2, one thread each) against one at a time with both threads; Fuller3, R = 4

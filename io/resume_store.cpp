@@ -84,7 +84,11 @@ FractionOutcome outcome_of(const json& r, int repetition, int fraction, const st
 
 json resume_inputs(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& o) {
   json fractions = json::array();
-  for (const auto& f : setup.fraction) fractions.push_back({f.lower, f.upper, f.empty ? 0.0 : f.window_upper});
+  for (const auto& f : setup.fraction) {
+    json window = {f.lower, f.upper, f.empty ? 0.0 : f.window_upper};
+    if (!f.empty && f.n != setup.n) window.push_back(f.n);  // under a box target only: older inputs keep their fingerprint
+    fractions.push_back(window);
+  }
   return {{"format", resume_format},
           {"diameter", psd.diameter},
           {"probability", psd.probability},

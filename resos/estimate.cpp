@@ -68,7 +68,7 @@ RepetitionOutcome run_repetition(const FractionRunner& runner, const Setup& setu
   RepetitionOutcome rep;
   rep.repetition = r;
   FractionTask task;
-  task.n = setup.n, task.seed = options.seed, task.repetition = r, task.count = static_cast<int>(fractions.size());
+  task.seed = options.seed, task.repetition = r, task.count = static_cast<int>(fractions.size());
   // The skip bound b in use: lowered to the smallest local density packed so far in this
   // repetition, so that skipping stays exact for mixtures whose fractions pack far looser than b.
   task.skip_bound = options.skip_bound;
@@ -317,7 +317,7 @@ FractionNeed fraction_need(const FractionOutcome& terms, const FractionTask& tas
 }
 
 FractionOutcome FractionRunner::sample_terms(const FractionTask& task) const {
-  const FractionSample sample = make_fraction_sample(psd_, task.fraction, task.n, sampling_offset(task.seed, task.repetition, task.fraction.index));
+  const FractionSample sample = make_fraction_sample(psd_, task.fraction, task.fraction.n, sampling_offset(task.seed, task.repetition, task.fraction.index));
   return sample_terms(task, sample);
 }
 
@@ -325,7 +325,7 @@ FractionOutcome FractionRunner::sample_terms(const FractionTask& task) const {
 // C_{1..i} = max(C_i⁺, A_i) (docs/method.md §4–§5).
 FractionOutcome FractionRunner::run_fraction(const FractionTask& task) const {
   stop_if_asked();
-  const FractionSample sample = make_fraction_sample(psd_, task.fraction, task.n, sampling_offset(task.seed, task.repetition, task.fraction.index));
+  const FractionSample sample = make_fraction_sample(psd_, task.fraction, task.fraction.n, sampling_offset(task.seed, task.repetition, task.fraction.index));
   return complete(sample_terms(task, sample), task, [&](FractionOutcome& o) { pack(o, task, sample); });
 }
 

@@ -189,8 +189,7 @@ struct EstimateHooks {
 // One fraction of one repetition in plain values: what run_fraction needs from the setup and
 // from the fractions before it (so that the call can run on its own: a thread, or an MPI rank).
 struct FractionTask {
-  FractionSetup fraction;          // its setup
-  std::size_t n = 0;               // N, spheres per sample
+  FractionSetup fraction;          // its setup (fraction.n: spheres in its sample)
   std::uint64_t seed = 1;          // the estimate's seed: with (repetition, index) fixes sample and packing
   int repetition = 0;              // 0-based
   int position = 1;                // 1-based among the non-empty fractions (1: nothing to skip or abort on)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -92,6 +93,7 @@ void fill_range(FractionSetup& f, const Classes& c, std::size_t a, std::size_t b
   }
   const auto N = static_cast<double>(n);
   f.p = p;
+  f.n = n;
   f.range_share = range;
   f.active_share = p / range;
   f.expected_active = N * f.active_share;
@@ -215,6 +217,8 @@ void check_options(const SetupOptions& o) {
   if (o.n < 2) fail("--n: N must be at least 2 (got " + std::to_string(o.n) + ")");
   if (!(o.dmax_over_l_limit > 0.0 && std::isfinite(o.dmax_over_l_limit))) fail("--dmax-over-l: the d_max/L limit must be positive");
   if (!(o.density_guess > 0.0 && o.density_guess <= 1.0)) fail("--density-guess: φ_guess must lie in (0, 1]");
+  if (o.box_target && !(*o.box_target > 0.0 && *o.box_target <= 0.5)) fail("--box-target: the target d_max/L must lie in (0, 0.5] (got " + fmt(*o.box_target) + ")");
+  if (o.box_target && o.sphere_budget < o.n) fail("--sphere-budget: the budget must hold at least N = " + std::to_string(o.n) + " spheres");
   if (o.boundary_ratio && !(*o.boundary_ratio >= 1.0)) fail("--boundary-ratio: ρ must be at least 1 (got " + fmt(*o.boundary_ratio) + ")");
   if (o.active_share && !(*o.active_share > 0.0 && *o.active_share < 1.0))
     fail("--active-share: K/N must lie strictly between 0 and 1 (got " + fmt(*o.active_share) + ")");
@@ -309,14 +313,14 @@ std::vector<double> boundaries_for(const Classes& c, const SetupOptions& o, doub
 }
 
 // The counts and the notes on merged, over-limit and empty fractions.
-void summarise(Setup& s, const std::vector<int>& merged, double np) {
+void summarise(Setup& s, const std::vector<int>& merged) {
   for (int i : merged)
     s.notes.push_back("fraction " + std::to_string(i) + " merged into the next one: its sample would hold less than one active sphere");
   s.fractions = static_cast<int>(s.fraction.size());
   for (const auto& f : s.fraction) {
     if (f.empty) continue;
     ++s.effective;
-    if (f.last) s.beta_effective = np / f.range_share;
+    if (f.last) s.beta_effective = static_cast<double>(f.n) * s.largest_probability / f.range_share;  // n·p(τ): N·p(τ) when n = N
     if (f.over_limit)
       s.notes.push_back("fraction " + std::to_string(f.index) + ": expected d_max/L = " + fmt(f.expected_dmax_over_l) + " is above the limit " +
                         fmt(s.dmax_over_l_limit) + (f.expected_boundary > 0 ? "" : " even without boundary spheres") +
@@ -327,7 +331,69 @@ void summarise(Setup& s, const std::vector<int>& merged, double np) {
                       std::to_string(s.effective));
 }
 
+// docs/method.md §2, "Spheres per sample": a sample of n instead of N spheres has an edge
+// (n/N)^{1/3} longer, so d_max/L = x reaches the target t at need = N·(x/t)³.
+void assign_sphere_counts(Setup& s, const SetupOptions& o) {
+  std::vector<FractionSetup*> samples;
+  for (auto& f : s.fraction)
+    if (!f.empty) samples.push_back(&f);
+  std::vector<double> need;
+  for (const FractionSetup* f : samples) {
+    const double x = f->expected_dmax_over_l / *o.box_target;
+    need.push_back(std::max(1.0, x * x * x) * static_cast<double>(o.n));
+  }
+  const std::vector<std::size_t> count = sphere_counts(need, o.n, o.sphere_budget);
+  s.box_target = *o.box_target;
+  s.sphere_budget = o.sphere_budget;
+  for (std::size_t k = 0; k < samples.size(); ++k) {
+    FractionSetup& f = *samples[k];
+    const double scale = static_cast<double>(count[k]) / static_cast<double>(o.n);
+    f.n = count[k];
+    f.expected_active *= scale;
+    f.expected_boundary *= scale;
+    f.expected_box_length *= std::cbrt(scale);
+    f.expected_dmax_over_l = f.d_max / f.expected_box_length;
+    f.over_limit = f.over_limit && f.expected_dmax_over_l > o.dmax_over_l_limit;
+  }
+  if (o.n * samples.size() > o.sphere_budget)
+    s.notes.push_back("the " + std::to_string(samples.size()) + " samples of N = " + std::to_string(o.n) + " spheres exceed the sphere budget " +
+                      std::to_string(o.sphere_budget) + ": every sample holds N spheres");
+  else if (std::accumulate(need.begin(), need.end(), 0.0) > static_cast<double>(o.sphere_budget))
+    s.notes.push_back("the box target " + fmt(*o.box_target) + " needs more than the sphere budget " + std::to_string(o.sphere_budget) +
+                      ": the largest samples are capped, and their d_max/L stays above the target");
+}
+
+void count_spheres(Setup& s) {
+  s.spheres = 0;
+  for (const auto& f : s.fraction) s.spheres += f.empty ? 0 : f.n;
+}
+
 }  // namespace
+
+std::vector<std::size_t> sphere_counts(const std::vector<double>& need, std::size_t n, std::size_t budget) {
+  const std::size_t k = need.size();
+  std::vector<std::size_t> out(k, n);
+  if (k == 0 || n * k > budget) return out;
+  const double total = std::accumulate(need.begin(), need.end(), 0.0);
+  if (total <= static_cast<double>(budget)) {
+    for (std::size_t i = 0; i < k; ++i) out[i] = std::max(n, static_cast<std::size_t>(std::ceil(need[i])));
+    return out;
+  }
+  // λ: with needs ascending a_1 ≤ … ≤ a_k, the first j with Σ_{i<j} a_i + (k − j + 1)·a_j ≥ B
+  std::vector<double> a = need;
+  std::sort(a.begin(), a.end());
+  double below = 0.0, level = a.back();
+  for (std::size_t j = 0; j < k; ++j) {
+    const double rest = static_cast<double>(k - j);
+    if (below + rest * a[j] >= static_cast<double>(budget)) {
+      level = (static_cast<double>(budget) - below) / rest;
+      break;
+    }
+    below += a[j];
+  }
+  for (std::size_t i = 0; i < k; ++i) out[i] = std::max(n, static_cast<std::size_t>(std::floor(std::min(need[i], level))));
+  return out;
+}
 
 std::vector<const FractionSetup*> Setup::nonempty() const {
   std::vector<const FractionSetup*> out;
@@ -367,7 +433,9 @@ Setup make_setup(const NumberDistribution& psd, const SetupOptions& o) {
   std::vector<double> t = boundaries_for(c, o, np, s);
   std::vector<int> merged;
   s.fraction = compute_fractions(c, t, o, merged, s.cost);
-  summarise(s, merged, np);
+  if (o.box_target) assign_sphere_counts(s, o);
+  count_spheres(s);
+  summarise(s, merged);
   return s;
 }
 

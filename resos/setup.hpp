@@ -33,6 +33,14 @@ inline constexpr double default_density_guess = 0.74;
 // Largest expected d_max/L of a sample (docs/method.md §2; the minimum image needs d_max < L/2).
 // A wider window lowers the estimate towards the measured densities (bench/README.md, "RESOS").
 inline constexpr double default_dmax_over_l_limit = 0.4;
+// Default box target: a fraction's sample whose expected d_max/L exceeds it is given more
+// spheres, N·(x/t)³, so that its box holds the largest spheres as a box of the target does
+// (docs/method.md §2, "Spheres per sample"). Applied when `estimate` runs without --n.
+inline constexpr double default_box_target = 0.2;
+// Default sphere budget: the most spheres one repetition's samples hold together under a box
+// target (docs/method.md §2): 10·N at the default N. One packing of Fuller3 at d_max/L 0.2
+// (4.4·10⁵ spheres) fits; a mixture of ten or more fractions keeps about N per sample.
+inline constexpr std::size_t default_sphere_budget = 500'000;
 // Most fractions a setup may have (--fractions, or m following from K/N and β).
 inline constexpr int max_fractions = 10000;
 // Most classes --fraction-per-class takes (one fraction, and one packing, each): each fraction
@@ -51,6 +59,8 @@ struct SetupOptions {
   std::optional<double> boundary_ratio;       // ρ for every window (≥ 1; inf: up to T, the original study)
   bool no_boundary = false;                   // pack the active spheres only (naive hierarchical estimate)
   double density_guess = default_density_guess;
+  std::optional<double> box_target;           // t: samples with expected d_max/L > t get more spheres (none: N each)
+  std::size_t sphere_budget = default_sphere_budget;  // B: the most spheres all samples of a repetition hold under t
 };
 
 struct FractionSetup {
@@ -60,6 +70,7 @@ struct FractionSetup {
   bool empty = false;             // p_i = 0 (coinciding boundaries) or merged into its neighbour
   bool merged = false;            // emptied because its expected active count N·R_i was below 1
   bool last = false;              // the last non-empty fraction: sample (t_{i−1}, T], no boundary spheres
+  std::size_t n = 0;              // spheres in its sample: N, or more under a box target
   double boundary_ratio = 1;      // ρ_i: the sample's diameters lie in (t_{i−1}, ρ_i·t_i]
   double window_upper = 0;        // ρ_i·t_i, the largest class diameter the sample may hold
   double cdf_lower = 0;           // F(t_{i−1})
@@ -72,7 +83,7 @@ struct FractionSetup {
   double d_min_active = 0;        // smallest class diameter of the fraction itself
   double d_max_active = 0;        // largest class diameter of the fraction itself (≤ t_i)
   double size_ratio = 0;          // d_max / d_min
-  double expected_box_length = 0; // L from L³ = N·E[π/6 d³]/φ_guess
+  double expected_box_length = 0; // L from L³ = n·E[π/6 d³]/φ_guess
   double expected_dmax_over_l = 0;
   bool over_limit = false;        // d_max/L above the limit even without boundary spheres
 };
@@ -86,7 +97,7 @@ struct SetupCost {
 
 struct Setup {
   std::string mode;               // "active_share" | "boundaries" | "per_class" | "equal_weight" | "single"
-  std::size_t n = 0;
+  std::size_t n = 0;              // N: spheres per sample, or the least a sample holds under a box target
   int fractions = 0;              // m, empty fractions included
   int effective = 0;              // non-empty fractions
   double active_share = 0;        // K/N (0 where the mode does not use it)
@@ -96,6 +107,9 @@ struct Setup {
   double largest_probability = 0; // p(τ)
   double dmax_over_l_limit = 0;
   double density_guess = 0;
+  double box_target = 0;          // t (0: none, every sample holds N spheres)
+  std::size_t sphere_budget = 0;  // B under a box target (0: none)
+  std::size_t spheres = 0;        // Σ n_i over the non-empty fractions
   std::optional<double> boundary_ratio;  // the user's ρ, if given
   bool no_boundary = false;
   std::vector<FractionSetup> fraction;  // all m fractions in increasing size
@@ -117,11 +131,19 @@ double active_share_for(double n_p_tau, double beta, int m);
 // The smallest m with N·p(τ)/(1 − K/N)^{m−1} ≥ β; 1 when N·p(τ) ≥ β.
 int fractions_for(double n_p_tau, double beta, double active_share);
 
+// docs/method.md §2, "Spheres per sample": the spheres each sample holds, from what each needs
+// (need_i ≥ n, the count that brings its expected d_max/L to the box target). All needs fit when
+// Σ need_i ≤ budget (each rounded up); otherwise each is capped at the common level λ with
+// Σ min(need_i, λ) = budget (rounded down), and when even n each exceeds the budget, n each.
+std::vector<std::size_t> sphere_counts(const std::vector<double>& need, std::size_t n, std::size_t budget);
+
 // The setup the defaults give, within the d_max/L limit: with none of m, K/N, β, boundaries,
 // per-class or equal-weight given, the default (one packing when N·p(τ) ≥ β,
 // docs/method.md §1) may hold a sample that cannot fit a valid periodic box (Fuller3 at
 // N = 20 000: d_max/L = 0.56). Then the first m = 2 … 12 at the default K/N (β follows) whose
 // samples all stay below the limit is taken, with a note; otherwise make_setup's result.
+// Under a box target the limit is checked after the spheres per sample are set: a sample that
+// more spheres bring within the limit keeps the setup's fractions (Fuller3: one packing).
 Setup make_setup_within_limit(const NumberDistribution& psd, const SetupOptions& options);
 
 }  // namespace resos

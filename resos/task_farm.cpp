@@ -236,7 +236,7 @@ EstimateFarm::EstimateFarm(const NumberDistribution& psd, const Setup& setup, co
 FractionTask EstimateFarm::task(int repetition, int position, const ChainState& before) const {
   FractionTask t;
   t.fraction = *fractions_[static_cast<std::size_t>(position - 1)];
-  t.n = setup_.n, t.seed = options_.seed, t.repetition = repetition;
+  t.seed = options_.seed, t.repetition = repetition;
   t.position = position, t.count = count();
   t.container_before = before.container_before, t.volume_before = before.volume_before, t.skip_bound = before.skip_bound;
   return t;
@@ -312,7 +312,7 @@ EstimateResult EstimateFarm::result(const FarmStats& stats, int ranks, double se
 FarmPacking pack_farm_job(const NumberDistribution& psd, const Setup& setup, const EstimateOptions& options, const FarmJob& job,
                           const Packer& packer, const std::function<bool(double)>& keep_going) {
   const FractionSetup& f = *setup.nonempty()[static_cast<std::size_t>(job.position - 1)];
-  const FractionSample sample = make_fraction_sample(psd, f, setup.n, sampling_offset(options.seed, job.repetition, f.index));
+  const FractionSample sample = make_fraction_sample(psd, f, f.n, sampling_offset(options.seed, job.repetition, f.index));
   kernels::PackingOptions k = options.packing;
   k.seed = packing_seed(options.seed, job.repetition, f.index);
   k.target_density = job.target_density;

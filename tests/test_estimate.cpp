@@ -337,7 +337,7 @@ TEST_CASE("estimate: run_fraction on plain values gives each fraction of the who
   const auto fractions = setup.nonempty();
   for (const auto& rep : reference.repetitions) {
     FractionTask task;
-    task.n = setup.n, task.seed = o.seed, task.repetition = rep.repetition, task.count = static_cast<int>(fractions.size());
+    task.seed = o.seed, task.repetition = rep.repetition, task.count = static_cast<int>(fractions.size());
     task.skip_bound = o.skip_bound;
     for (std::size_t k = 0; k < fractions.size(); ++k) {
       const FractionOutcome& expected = rep.fractions[k];
@@ -707,7 +707,7 @@ TEST_CASE("cli: resos setup prints and writes the fractions, bad options fail wi
     if (!f.at("empty").get<bool>()) CHECK(f.at("expected_dmax_over_l").get<double>() <= 0.4 + 1e-12);
 
   for (const std::string bad : {" --active-share 1.5", " --beta -1", " --n 1", " --fractions 5 --active-share 0.5 --beta 0.3",
-                                " --boundaries 5,2", " --boundary-ratio 0.5"}) {
+                                " --boundaries 5,2", " --boundary-ratio 0.5", " --box-target 0.7", " --sphere-budget 10"}) {
     CAPTURE(bad);
     CHECK(run(bin + " setup " + mix + bad, out) != 0);
     CHECK(out.find("resos: error:") != std::string::npos);
@@ -715,6 +715,54 @@ TEST_CASE("cli: resos setup prints and writes the fractions, bad options fail wi
   }
   CHECK(run(bin + " setup " + dir.string() + "/missing.toml", out) != 0);
   CHECK(out.find("missing.toml") != std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("cli: without --n the samples grow to the box target; a given --n fixes them at N") {
+  const fs::path dir = fresh_dir("cli_box_target");
+  fs::create_directories(dir);
+  const std::string bin = RESOS_BINARY;
+  const std::string mix = std::string(RESOS_SOURCE_DIR) + "/examples/fuller3.toml";
+  std::string out;
+  auto setup_json = [&](const std::string& options) {
+    const fs::path file = dir / "setup.json";
+    REQUIRE(run(bin + " setup " + mix + options + " --json " + file.string(), out) == 0);
+    return read_json(file).at("setup");
+  };
+  const json box = setup_json("");  // N = 50 000 under the default target: one packing of the whole PSD
+  const double target = box.at("box_target").get<double>();
+  CHECK(target == resos::default_box_target);
+  CHECK(out.find("spheres per sample: N or more, to an expected d_max/L of ") != std::string::npos);
+  CHECK(box.at("sphere_budget").get<std::size_t>() == resos::default_sphere_budget);
+  REQUIRE(box.at("fractions_effective").get<int>() == 1);
+  const json& single = box.at("fraction").at(0);
+  const auto n = single.at("n").get<std::size_t>();
+  CHECK(n > 50000);  // 0.42 at N
+  CHECK(box.at("spheres").get<std::size_t>() == n);
+  CHECK(n <= resos::default_sphere_budget);
+  CHECK((single.at("expected_dmax_over_l").get<double>() <= target + 1e-12 || n == resos::default_sphere_budget));
+
+  const json two = setup_json(" --box-target 0.15 --fractions 2 --active-share 0.5");
+  std::size_t total = 0;
+  for (const auto& f : two.at("fraction")) {
+    if (f.at("empty").get<bool>()) continue;
+    CHECK(f.at("n").get<std::size_t>() > 50000);  // both samples are above 0.15 at N (0.27 and 0.17)
+    CHECK(f.at("expected_dmax_over_l").get<double>() <= 0.15 + 1e-12);
+    total += f.at("n").get<std::size_t>();
+  }
+  CHECK(two.at("spheres").get<std::size_t>() == total);
+
+  const json fixed = setup_json(" --n 50000");
+  CHECK(fixed.at("box_target").is_null());
+  CHECK(fixed.at("spheres").get<std::size_t>() == 100000);
+  for (const auto& f : fixed.at("fraction"))
+    if (!f.at("empty").get<bool>()) CHECK(f.at("n").get<std::size_t>() == 50000);
+
+  const json both = setup_json(" --n 20000 --box-target 0.3 --sphere-budget 300000");
+  CHECK(both.at("box_target").get<double>() == 0.3);
+  CHECK(both.at("spheres").get<std::size_t>() <= 300000);
+  for (const auto& f : both.at("fraction"))
+    if (!f.at("empty").get<bool>()) CHECK(f.at("expected_dmax_over_l").get<double>() <= 0.3 + 1e-12);
   fs::remove_all(dir);
 }
 
