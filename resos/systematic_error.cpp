@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "resos/setup.hpp"
+
 namespace resos {
 namespace {
 
@@ -27,17 +29,6 @@ std::string range_text(const std::vector<Error>& g) {
   return points_text(lo->points) + " to " + points_text(hi->points);
 }
 
-// "Fuller1 and Fuller3 by 0.25 and 1.0"
-std::string list_text(const std::vector<Error>& g) {
-  std::string names, figures;
-  for (std::size_t k = 0; k < g.size(); ++k) {
-    const char* sep = k == 0 ? "" : k + 1 == g.size() ? " and " : ", ";
-    names += sep + std::string(g[k].mixture);
-    figures += sep + points_text(g[k].points);
-  }
-  return names + " by " + figures;
-}
-
 // "50 000", "10^6"
 std::string n_text(double n) {
   const double decade = std::round(std::log10(n));
@@ -48,11 +39,6 @@ std::string n_text(double n) {
     out += digits[k];
   }
   return out;
-}
-
-std::string count_word(std::size_t n) {
-  static const char* words[] = {"none", "one", "two", "three", "four", "five", "six"};
-  return n < std::size(words) ? words[n] : std::to_string(n);
 }
 
 }  // namespace
@@ -70,10 +56,11 @@ std::string points_text(double points) {
 }
 
 std::string systematic_error_line() {
-  const auto standard = group("standard_n50000"), large = group("standard_n1000000"), fast = group("fast_n1000000");
+  const auto standard = group("standard_default"), large = group("standard_n1000000"), fast = group("fast_n1000000");
   return "systematic error, not in the ±: the Fuller glass-bead estimates of this engine lie above the measured densities by " + range_text(standard) +
-         " points at N = " + n_text(standard.front().n) + ", " + list_text(large) + " at N = " + n_text(large.front().n) +
-         " (with --accuracy fast the " + count_word(fast.size()) + " by " + range_text(fast) + ") (bench/README.md; docs/method.md, \"Choosing N\")";
+         " points with the default samples (N = " + n_text(standard.front().n) + " raised to d_max/L " + points_text(default_box_target) + "), " +
+         range_text(large) + " at N = " + n_text(large.front().n) + " (with --accuracy fast and N = " + n_text(fast.front().n) + " by " +
+         range_text(fast) + ") (bench/README.md; docs/method.md, \"Choosing N\")";
 }
 
 std::string window_effect_text() {

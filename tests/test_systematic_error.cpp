@@ -49,11 +49,11 @@ TEST_CASE("systematic_error: the report's line and the window note are built fro
   CHECK(points_text(0.25) == "0.25");
   // The line as the report prints it, each figure from the data file.
   CHECK(systematic_error_line() ==
-        "systematic error, not in the ±: the Fuller glass-bead estimates of this engine lie above the measured densities by 0.6 to 2.4 points at "
-        "N = 50 000, Fuller1 and Fuller3 by 0.25 and 1.0 at N = 10^6 (with --accuracy fast the three by 0.1 to 0.9) (bench/README.md; "
-        "docs/method.md, \"Choosing N\")");
+        "systematic error, not in the ±: the Fuller glass-bead estimates of this engine lie above the measured densities by 0.8 to 1.7 points with "
+        "the default samples (N = 50 000 raised to d_max/L 0.2), 0.5 to 1.7 at N = 10^6 (with --accuracy fast and N = 10^6 by 0.1 to 0.9) "
+        "(bench/README.md; docs/method.md, \"Choosing N\")");
   const std::string line = systematic_error_line();
-  // Each group's smallest and largest figure is quoted (the 10^6 standard group lists both).
+  // Each group's smallest and largest figure is quoted.
   for (const auto& e : systematic_errors()) {
     double lo = e.points, hi = e.points;
     for (const auto& other : systematic_errors())
