@@ -134,6 +134,9 @@ void add_setup_options(CLI::App* cmd, SetupArgs& a) {
   cmd->add_option("--json", a.json, "write the results as JSON to FILE")->check(checks::output_file());
 }
 
+// docs/method.md §2, "Spheres per sample": on by default; a given --n alone fixes every sample at N.
+bool box_target_on(const SetupArgs& a) { return !a.n_option->count() || a.box_target_option->count() || a.sphere_budget_option->count(); }
+
 SetupOptions setup_options(const SetupArgs& a) {
   SetupOptions o;
   o.n = a.n;
@@ -147,8 +150,7 @@ SetupOptions setup_options(const SetupArgs& a) {
   if (!a.boundary_ratio.empty()) o.boundary_ratio = parse_ratio(a.boundary_ratio);
   o.density_guess = a.density_guess;
   o.no_boundary = a.no_boundary;
-  // docs/method.md §2, "Spheres per sample": on by default; a given --n alone fixes every sample at N
-  if (!a.n_option->count() || a.box_target_option->count() || a.sphere_budget_option->count()) o.box_target = a.box_target;
+  if (box_target_on(a)) o.box_target = a.box_target;
   o.sphere_budget = a.sphere_budget;
   return o;
 }
@@ -452,7 +454,7 @@ void print_report(const EstimateResult& r, const Setup& setup, double seconds) {
 
 // The command line as given, beside the estimate in the JSON.
 json inputs_json(const EstimateArgs& a) {
-  const bool box = !a.n_option->count() || a.box_target_option->count() || a.sphere_budget_option->count();
+  const bool box = box_target_on(a);
   return {{"n", a.n},
           {"box_target", box ? json(a.box_target) : json(nullptr)},
           {"sphere_budget", box ? json(a.sphere_budget) : json(nullptr)},

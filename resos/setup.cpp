@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numeric>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -345,7 +344,9 @@ void assign_sphere_counts(Setup& s, const SetupOptions& o) {
   const std::vector<std::size_t> count = sphere_counts(need, o.n, o.sphere_budget);
   s.box_target = *o.box_target;
   s.sphere_budget = o.sphere_budget;
+  bool capped = false;  // a sample held below its need by the budget
   for (std::size_t k = 0; k < samples.size(); ++k) {
+    capped = capped || static_cast<double>(count[k]) < need[k];
     FractionSetup& f = *samples[k];
     const double scale = static_cast<double>(count[k]) / static_cast<double>(o.n);
     f.n = count[k];
@@ -358,7 +359,7 @@ void assign_sphere_counts(Setup& s, const SetupOptions& o) {
   if (o.n * samples.size() > o.sphere_budget)
     s.notes.push_back("the " + std::to_string(samples.size()) + " samples of N = " + std::to_string(o.n) + " spheres exceed the sphere budget " +
                       std::to_string(o.sphere_budget) + ": every sample holds N spheres");
-  else if (std::accumulate(need.begin(), need.end(), 0.0) > static_cast<double>(o.sphere_budget))
+  else if (capped)
     s.notes.push_back("the box target " + fmt(*o.box_target) + " needs more than the sphere budget " + std::to_string(o.sphere_budget) +
                       ": the largest samples are capped, and their d_max/L stays above the target");
 }
@@ -374,11 +375,9 @@ std::vector<std::size_t> sphere_counts(const std::vector<double>& need, std::siz
   const std::size_t k = need.size();
   std::vector<std::size_t> out(k, n);
   if (k == 0 || n * k > budget) return out;
-  const double total = std::accumulate(need.begin(), need.end(), 0.0);
-  if (total <= static_cast<double>(budget)) {
-    for (std::size_t i = 0; i < k; ++i) out[i] = std::max(n, static_cast<std::size_t>(std::ceil(need[i])));
-    return out;
-  }
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < k; ++i) total += out[i] = std::max(n, static_cast<std::size_t>(std::ceil(need[i])));
+  if (total <= budget) return out;
   // λ: with needs ascending a_1 ≤ … ≤ a_k, the first j with Σ_{i<j} a_i + (k − j + 1)·a_j ≥ B
   std::vector<double> a = need;
   std::sort(a.begin(), a.end());

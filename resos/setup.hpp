@@ -133,7 +133,7 @@ int fractions_for(double n_p_tau, double beta, double active_share);
 
 // docs/method.md §2, "Spheres per sample": the spheres each sample holds, from what each needs
 // (need_i ≥ n, the count that brings its expected d_max/L to the box target). All needs fit when
-// Σ need_i ≤ budget (each rounded up); otherwise each is capped at the common level λ with
+// Σ ⌈need_i⌉ ≤ budget; otherwise each is capped at the common level λ with
 // Σ min(need_i, λ) = budget (rounded down), and when even n each exceeds the budget, n each.
 std::vector<std::size_t> sphere_counts(const std::vector<double>& need, std::size_t n, std::size_t budget);
 

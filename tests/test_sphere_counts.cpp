@@ -38,6 +38,8 @@ TEST_CASE("sphere_counts: needs that fit are rounded up; over the budget they sh
   // even N each is over the budget: N each, the budget is not enforced below N
   CHECK(sphere_counts({400.0, 900.0, 100.0}, 100, 250) == std::vector<std::size_t>{100, 100, 100});
   CHECK(sphere_counts({}, 100, 1000).empty());
+  // Σ need = 201 fits, but Σ ⌈need⌉ = 202 does not: the common cap 100.5, rounded down
+  CHECK(sphere_counts({100.5, 100.5}, 100, 201) == std::vector<std::size_t>{100, 100});
   // a capped result uses the budget to within one sphere per sample
   const std::vector<std::size_t> c = sphere_counts({1234.5, 5678.9, 150.0, 99999.0}, 100, 20000);
   CHECK(sum(c) <= 20000);
