@@ -107,7 +107,7 @@ std::vector<double> parse_list(const std::string& text) {
 void add_setup_options(CLI::App* cmd, SetupArgs& a) {
   using checks::Bound;
   constexpr double huge = std::numeric_limits<double>::max();
-  a.n_option = cmd->add_option("--n", a.n, "spheres per packing N (default 50000, raised per sample to the box target; given, every sample holds N)")
+  a.n_option = cmd->add_option("--n", a.n, "spheres per packing N (default 50000, raised per sample to the box target; given alone, every sample holds N)")
                    ->transform(checks::integer(2, 100'000'000));
   a.box_target_option = cmd->add_option("--box-target", a.box_target,
                                          "expected d_max/L a sample is given more spheres to reach, in (0, 0.5] (default 0.2 without --n)")

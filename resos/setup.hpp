@@ -35,7 +35,7 @@ inline constexpr double default_density_guess = 0.74;
 inline constexpr double default_dmax_over_l_limit = 0.4;
 // Default box target: a fraction's sample whose expected d_max/L exceeds it is given more
 // spheres, N·(x/t)³, so that its box holds the largest spheres as a box of the target does
-// (docs/method.md §2, "Spheres per sample"). Applied when `estimate` runs without --n.
+// (docs/method.md §2, "Spheres per sample"). Applied when `estimate` or `setup` runs without --n.
 inline constexpr double default_box_target = 0.2;
 // Default sphere budget: the most spheres one repetition's samples hold together under a box
 // target (docs/method.md §2): 10·N at the default N. One packing of Fuller3 at d_max/L 0.2
