@@ -168,7 +168,7 @@ void print_setup(const Mixture& mixture, const std::string& path, const Setup& s
               g(s.beta_effective).c_str(), g(s.dmax_over_l_limit).c_str(), g(s.density_guess).c_str(),
               s.no_boundary ? "; no boundary spheres" : "");
   if (s.box_target > 0)
-    std::printf("  spheres per sample: N or more, to an expected d_max/L of %s, %zu in all (sphere budget %zu)\n", g(s.box_target).c_str(), s.spheres,
+    std::printf("  spheres per sample: N or more, to an expected d_max/L of %s, %zu in all (sphere budget %zu)\n", g(s.box_target).c_str(), s.spheres(),
                 s.sphere_budget);
   std::printf("  %4s %11s %11s %10s %9s %9s %10s %10s %8s %7s %7s %9s\n", "i", "t_{i-1}", "t_i", "p_i", "active", "boundary", "d_min", "d_max",
               "ratio", "rho", "dmax/L", "spheres");

@@ -121,7 +121,7 @@ json to_json(const Setup& s) {
           {"density_guess", s.density_guess},
           {"box_target", s.box_target > 0 ? json(s.box_target) : json(nullptr)},
           {"sphere_budget", s.box_target > 0 ? json(s.sphere_budget) : json(nullptr)},
-          {"spheres", s.spheres},
+          {"spheres", s.spheres()},
           {"boundary_ratio", s.boundary_ratio ? number_or_null(*s.boundary_ratio) : json(nullptr)},
           {"no_boundary", s.no_boundary},
           {"notes", s.notes},

@@ -364,11 +364,6 @@ void assign_sphere_counts(Setup& s, const SetupOptions& o) {
                       ": the largest samples are capped, and their d_max/L stays above the target");
 }
 
-void count_spheres(Setup& s) {
-  s.spheres = 0;
-  for (const auto& f : s.fraction) s.spheres += f.empty ? 0 : f.n;
-}
-
 }  // namespace
 
 std::vector<std::size_t> sphere_counts(const std::vector<double>& need, std::size_t n, std::size_t budget) {
@@ -392,6 +387,12 @@ std::vector<std::size_t> sphere_counts(const std::vector<double>& need, std::siz
   }
   for (std::size_t i = 0; i < k; ++i) out[i] = std::max(n, static_cast<std::size_t>(std::floor(std::min(need[i], level))));
   return out;
+}
+
+std::size_t Setup::spheres() const {
+  std::size_t total = 0;
+  for (const auto& f : fraction) total += f.empty ? 0 : f.n;
+  return total;
 }
 
 std::vector<const FractionSetup*> Setup::nonempty() const {
@@ -433,7 +434,6 @@ Setup make_setup(const NumberDistribution& psd, const SetupOptions& o) {
   std::vector<int> merged;
   s.fraction = compute_fractions(c, t, o, merged, s.cost);
   if (o.box_target) assign_sphere_counts(s, o);
-  count_spheres(s);
   summarise(s, merged);
   return s;
 }

@@ -109,7 +109,6 @@ struct Setup {
   double density_guess = 0;
   double box_target = 0;          // t (0: none, every sample holds N spheres)
   std::size_t sphere_budget = 0;  // B under a box target (0: none)
-  std::size_t spheres = 0;        // Σ n_i over the non-empty fractions
   std::optional<double> boundary_ratio;  // the user's ρ, if given
   bool no_boundary = false;
   std::vector<FractionSetup> fraction;  // all m fractions in increasing size
@@ -118,6 +117,8 @@ struct Setup {
 
   // The non-empty fractions in increasing size.
   std::vector<const FractionSetup*> nonempty() const;
+  // Σ n_i over the non-empty fractions: the spheres one repetition packs at most.
+  std::size_t spheres() const;
 };
 
 // Throws std::invalid_argument with a message naming the option for inconsistent options:

@@ -81,8 +81,8 @@ TEST_CASE("sphere_counts: Fuller3's two samples reach the target; the fractions 
     CHECK(b.expected_active == doctest::Approx(a.expected_active * static_cast<double>(b.n) / 50000.0));
     total += b.n;
   }
-  CHECK(s.spheres == total);
-  CHECK(plain.spheres == 2 * o.n);
+  CHECK(s.spheres() == total);
+  CHECK(plain.spheres() == 2 * o.n);
   CHECK(total <= default_sphere_budget);
   // the last sample holds n·p(τ)/range of the largest class
   const FractionSetup& last = s.fraction.back();
@@ -95,7 +95,7 @@ TEST_CASE("sphere_counts: a sample already within the target keeps N; the wide e
   const Setup fuller1 = make_setup_within_limit(example_psd("fuller1.toml"), o);
   REQUIRE(fuller1.nonempty().size() == 1);
   CHECK(fuller1.nonempty().front()->n == o.n);
-  CHECK(fuller1.spheres == o.n);
+  CHECK(fuller1.spheres() == o.n);
 
   o.box_target = 0.15;
   const Setup wide = make_setup_within_limit(example_psd("concrete_wide.toml"), o);
@@ -125,7 +125,7 @@ TEST_CASE("sphere_counts: the default setup keeps one packing of Fuller3 when mo
   o.sphere_budget = 52000;  // too few spheres to bring one packing within the limit (0.41): more fractions
   const Setup t = make_setup_within_limit(psd, o);
   CHECK(t.fractions == 2);
-  CHECK(t.spheres == 2 * 50000);  // two samples of N are over the budget: N each
+  CHECK(t.spheres() == 2 * 50000);  // two samples of N are over the budget: N each
   CHECK(std::any_of(t.notes.begin(), t.notes.end(), [](const std::string& n) { return n.find("took m = 2") != std::string::npos; }));
 }
 
@@ -138,8 +138,8 @@ TEST_CASE("sphere_counts: a budget smaller than the needs caps the largest sampl
   o.sphere_budget = 400000;  // the needs are about 1.0·10^6 and 2.7·10^5
   const Setup s = make_setup(psd, o);
   REQUIRE(s.nonempty().size() == 2);
-  CHECK(s.spheres <= 400000);
-  CHECK(s.spheres >= 400000 - 2);
+  CHECK(s.spheres() <= 400000);
+  CHECK(s.spheres() >= 400000 - 2);
   CHECK(s.fraction[0].n == s.fraction[1].n);  // both above λ = 200 000
   CHECK(s.fraction[0].expected_dmax_over_l > 0.1);
   CHECK(std::any_of(s.notes.begin(), s.notes.end(), [](const std::string& n) { return n.find("the largest samples are capped") != std::string::npos; }));
