@@ -24,7 +24,9 @@ double thread_cpu_seconds() {
 // the owner and the contact stiffness of each pair, from the law (phase 1) to the scatter (phase 2).
 struct PairBlock {
   static constexpr std::size_t size = 512;
-  static constexpr std::size_t pad = 16;  // rows are written this many entries at a time
+  // Rows are written this many entries at a time: a row of up to 8 pairs (equal spheres have
+  // 4–6) is one 64-byte store per array of doubles, half the overshoot of 16 (bench/README.md).
+  static constexpr std::size_t pad = 8;
   alignas(64) std::int32_t owner[size + pad];
   alignas(64) double ox[size + pad], oy[size + pad], oz[size + pad], orad[size + pad];
   alignas(64) double px[size], py[size], pz[size], pk[size];
