@@ -25,7 +25,7 @@ double thread_cpu_seconds() {
 struct PairBlock {
   static constexpr std::size_t size = 512;
   // Rows are written this many entries at a time: a row of up to 8 pairs (equal spheres have
-  // 4–6) is one 64-byte store per array of doubles, half the overshoot of 16 (bench/README.md).
+  // 5.3 on average) is one 64-byte store per array of doubles (measured in bench/README.md).
   static constexpr std::size_t pad = 8;
   alignas(64) std::int32_t owner[size + pad];
   alignas(64) double ox[size + pad], oy[size + pad], oz[size + pad], orad[size + pad];
