@@ -9,8 +9,8 @@ namespace resos::kernels {
 
 namespace {
 
-// Visits the list's overlapping pairs (i, j) at the current scale (sphere i owns entries
-// [begin(i), end(i)) of the half list).
+// Visits the list's overlapping pairs (i, j) at the current scale, with their entry k (sphere
+// i owns entries [begin(i), end(i)) of the half list).
 template <class F>
 void for_each_contact(const SphereState& s, const NeighbourList& list, F&& f) {
   const std::int32_t* nb = list.neighbours();
@@ -19,26 +19,40 @@ void for_each_contact(const SphereState& s, const NeighbourList& list, F&& f) {
       const auto j = static_cast<std::size_t>(nb[k]);
       const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
       const double sigma = s.scale * (s.radius[i] + s.radius[j]);
-      if (dx * dx + dy * dy + dz * dz < sigma * sigma) f(i, j);
+      if (dx * dx + dy * dy + dz * dz < sigma * sigma) f(i, j, k);
     }
+}
+
+// One bit per entry of the half list: set where the pair overlaps at the current scale.
+std::vector<std::uint64_t> contact_bits(const SphereState& s, const NeighbourList& list) {
+  std::vector<std::uint64_t> bits((list.pairs() + 63) / 64, 0);
+  for_each_contact(s, list, [&](std::size_t, std::size_t, std::size_t k) { bits[k / 64] |= std::uint64_t{1} << (k % 64); });
+  return bits;
 }
 
 }  // namespace
 
 ContactNetwork contact_network(const SphereState& s, const NeighbourList& list) {
-  // Peeling in sweeps over the list (5 bytes per sphere; an adjacency index would take ~40,
-  // more than the engine's own per-sphere budget allows at 10^6 spheres): each sweep counts the
-  // contacts among the spheres still in, and removes those with fewer than 4, until none go.
+  // Peeling in sweeps over the list (5 bytes per sphere and one bit per list entry; an
+  // adjacency index would take ~40 bytes per sphere, more than the engine's own budget allows
+  // at 10^6 spheres): the contacts are found once, then each sweep counts those among the
+  // spheres still in and removes the spheres with fewer than 4, until none go.
   const std::size_t n = s.size();
+  const std::vector<std::uint64_t> touching = contact_bits(s, list);
+  const std::int32_t* nb = list.neighbours();
   std::vector<std::int32_t> z(n);
   std::vector<char> in(n, 1);
   ContactNetwork net;
   for (bool first = true;; first = false) {
     std::fill(z.begin(), z.end(), 0);
     std::size_t contacts = 0;
-    for_each_contact(s, list, [&](std::size_t i, std::size_t j) {
-      if (in[i] && in[j]) { ++z[i]; ++z[j]; ++contacts; }
-    });
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!in[i]) continue;
+      for (std::size_t k = list.begin(i); k < list.end(i); ++k) {
+        const auto j = static_cast<std::size_t>(nb[k]);
+        if (((touching[k / 64] >> (k % 64)) & 1) && in[j]) { ++z[i]; ++z[j]; ++contacts; }
+      }
+    }
     if (first) net.contacts = contacts;
     bool removed = false;
     std::size_t spheres = 0;
@@ -62,7 +76,7 @@ void kick_overlapping(SphereState& s, const NeighbourList& list, SplitMix& rng) 
   const std::size_t n = s.size();
   std::vector<std::int32_t> z(n, 0);
   std::vector<double> worst(n, 0.0);
-  for_each_contact(s, list, [&](std::size_t i, std::size_t j) {
+  for_each_contact(s, list, [&](std::size_t i, std::size_t j, std::size_t) {
     ++z[i]; ++z[j];
     const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
     const double delta = (s.scale * (s.radius[i] + s.radius[j]) - std::sqrt(dx * dx + dy * dy + dz * dz)) /
