@@ -62,6 +62,48 @@ std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offs
   return o - 1;
 }
 
+// Where the pair law reads a neighbour j's centre and radius: the 32-byte records (one cache
+// line per neighbour, which GCC loads whole and transposes into lanes), or the state's four
+// arrays (four gathers, four lines). The same values either way, so the same bits.
+struct RecordLoad {
+  const SphereRecord* sphere;
+  SphereRecord operator()(std::int32_t j) const {
+    const SphereRecord& c = sphere[j];
+    return {c.x, c.y, c.z, c.r};  // member by member: a whole-struct copy does not vectorise
+  }
+};
+struct ArrayLoad {
+  const double *x, *y, *z, *radius;
+  SphereRecord operator()(std::int32_t j) const { return {x[j], y[j], z[j], radius[j]}; }
+};
+
+struct LawSums {
+  double energy = 0, max_overlap = 0, force2 = 0;
+};
+
+// Phase 1 of a block: the pair law of pairs [0, b.m), vectorised over pairs, into b.px … b.pk;
+// the sums go on from `sums`.
+template <class Load>
+void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double scale, double inv_rc3, LawSums& sums) {
+  const double *ox = b.ox, *oy = b.oy, *oz = b.oz, *orad = b.orad;
+  double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
+  double energy = sums.energy, max_overlap = sums.max_overlap, force2 = sums.force2;
+  const std::size_t m = b.m;
+#pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(ox, oy, oz, orad, px, py, pz, pk : 64)
+  for (std::size_t k = 0; k < m; ++k) {
+    const SphereRecord c = load(bj[k]);
+    const PairForce q = overlap_pair(ox[k] - c.x, oy[k] - c.y, oz[k] - c.z, scale * (orad[k] + c.r), pair_weight(orad[k], c.r, inv_rc3));
+    energy += q.energy;
+    max_overlap = std::max(max_overlap, q.delta);
+    force2 += q.f * q.f;
+    px[k] = q.fx;
+    py[k] = q.fy;
+    pz[k] = q.fz;
+    pk[k] = q.stiffness;
+  }
+  sums = {energy, max_overlap, force2};
+}
+
 }  // namespace
 
 ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, int threads) {
@@ -74,6 +116,7 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
   {
     const int t = omp_get_thread_num();
     if (timed && t == 0) clock[0] = thread_cpu_seconds();
+    copy_spheres(s, t, threads);
     // Buffers start at zero: thread 0's is the output, the others were zeroed by the reduction.
     clear_output(list, t, threads);
 #pragma omp barrier
@@ -102,8 +145,17 @@ void ForceField::record_phases(const double* clock, double end) {
   ++times_->calls;
 }
 
+void ForceField::copy_spheres(const SphereState& s, int t, int threads) {
+  if (!use_records_) return;
+  const IndexRange r = static_range(s.size(), t, threads);
+  for (std::size_t i = r.begin; i < r.end; ++i) sphere_[i] = {s.x[i], s.y[i], s.z[i], s.radius[i]};
+}
+
 void ForceField::size_buffers(std::size_t n, int threads) {
   if (f_.size() != n) f_.assign(n, ForceRecord{});
+  use_records_ = n <= record_limit_;
+  if (use_records_) sphere_.resize(n);
+  else std::vector<SphereRecord>().swap(sphere_);
   buffer_.resize(static_cast<std::size_t>(threads));
   for (int t = 1; t < threads; ++t)
     if (buffer_[static_cast<std::size_t>(t)].size() != n) buffer_[static_cast<std::size_t>(t)].assign(n, ForceRecord{});
@@ -114,13 +166,11 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const auto& split = list.split();
   const double scale = s.scale;
   const double inv_rc3 = inverse_cube(s.contact_radius);
-  const double* x = s.x.data();
-  const double* y = s.y.data();
-  const double* z = s.z.data();
-  const double* rad = s.radius.data();
+  const RecordLoad records{sphere_.data()};
+  const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
   ForceRecord* g = t == 0 ? f_.data() : buffer_[u].data();
-  double energy = 0, max_overlap = 0, force2 = 0;
-  // Two phases per block of pairs: (1) the pair law, vectorised over pairs (gathers of the
+  LawSums law;
+  // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
   // sphere in a monodisperse packing) vectorise this way; per-sphere inner loops would not.
   PairBlock b;  // on this thread's stack
@@ -132,21 +182,10 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
     owner = fill_owners(b, owner, offset, s);
     const std::int32_t* bi = b.owner;
     const std::int32_t* bj = list.neighbours() + b.first;
-    const double *ox = b.ox, *oy = b.oy, *oz = b.oz, *orad = b.orad;
-    double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
+    if (use_records_) block_law(b, bj, records, scale, inv_rc3, law);
+    else block_law(b, bj, arrays, scale, inv_rc3, law);
+    const double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
     const std::size_t m = b.m;
-#pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(ox, oy, oz, orad, px, py, pz, pk : 64)
-    for (std::size_t k = 0; k < m; ++k) {
-      const std::size_t j = static_cast<std::size_t>(bj[k]);
-      const PairForce q = overlap_pair(ox[k] - x[j], oy[k] - y[j], oz[k] - z[j], scale * (orad[k] + rad[j]), pair_weight(orad[k], rad[j], inv_rc3));
-      energy += q.energy;
-      max_overlap = std::max(max_overlap, q.delta);
-      force2 += q.f * q.f;
-      px[k] = q.fx;
-      py[k] = q.fy;
-      pz[k] = q.fz;
-      pk[k] = q.stiffness;
-    }
     for (std::size_t k = 0; k < m; ++k) {
       ForceRecord& a = g[bi[k]];
       ForceRecord& c = g[bj[k]];
@@ -155,9 +194,9 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
     }
   }
   ForceSums sums;
-  sums.energy = energy;
-  sums.max_overlap = max_overlap;
-  sums.pair_force2 = force2;
+  sums.energy = law.energy;
+  sums.max_overlap = law.max_overlap;
+  sums.pair_force2 = law.force2;
   return sums;
 }
 

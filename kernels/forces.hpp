@@ -19,6 +19,12 @@ struct alignas(32) ForceRecord {
   double fx = 0, fy = 0, fz = 0, km = 0;
 };
 
+// A sphere's centre and radius side by side (32 bytes): the pair law's loads of a neighbour
+// j touch one cache line instead of one in each of four arrays.
+struct alignas(32) SphereRecord {
+  double x, y, z, r;
+};
+
 // One component of each record, copied (tests and diagnostics): component(f, &ForceRecord::fx).
 inline std::vector<double> component(const std::vector<ForceRecord>& f, double ForceRecord::*c) {
   std::vector<double> out(f.size());
@@ -91,11 +97,18 @@ class ForceField {
   std::vector<double> fy() const { return component(f_, &ForceRecord::fy); }
   std::vector<double> fz() const { return component(f_, &ForceRecord::fz); }
   std::vector<double> stiffness() const { return component(f_, &ForceRecord::km); }
+  // Up to this many spheres the pair law reads a 32-byte copy of each sphere's centre and
+  // radius, made at each evaluation (32 bytes per sphere, at most 16 MB); above it the state's
+  // four arrays, so that 10^6 spheres stay within 300 bytes each. The same bits either way.
+  static constexpr std::size_t default_record_limit = std::size_t{1} << 19;
+  void set_record_limit(std::size_t n) { record_limit_ = n; }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
 
  private:
   void size_buffers(std::size_t n, int threads);
+  // Thread t's share of the spheres copied into sphere_.
+  void copy_spheres(const SphereState& s, int t, int threads);
   // Thread t's pairs into its buffer (thread 0: the output); its sums.
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
   // Thread t's share of zeroing the output before the pairs.
@@ -108,6 +121,9 @@ class ForceField {
   void record_phases(const double* clock, double end);
 
   std::vector<ForceRecord> f_;
+  std::vector<SphereRecord> sphere_;  // the centres and radii, copied at each evaluation (use_records_)
+  std::size_t record_limit_ = default_record_limit;
+  bool use_records_ = false;
   std::vector<std::vector<ForceRecord>> buffer_;  // per-thread buffers (thread 0 writes f_ directly)
   std::vector<ForceSums> part_;  // per-thread sums of one evaluation
   ForcePhaseTimes* times_ = nullptr;

@@ -375,3 +375,37 @@ TEST_CASE("forces: a force field reused across lists and states gives a fresh on
     }
   }
 }
+
+TEST_CASE("forces: the pair law reads the sphere records or the state's arrays with the same bits") {
+  // Size ratio 10 at φ 0.75 (thousands of overlapping pairs), 1 to 3 threads; one field switched
+  // between the two loads, and fields that only ever used one of them.
+  std::vector<double> r;
+  std::mt19937_64 rng(141);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < 2 * 4096 + 300; ++k) r.push_back(std::pow(10.0, -u(rng)));
+  const SphereState s = random_state_at(r, 0.75, 142);
+  for (int threads : {1, 2, 3}) {
+    std::vector<GridLevel> lv = make_levels(s.radius);
+    NeighbourList list(0.2);
+    list.build(s, lv, threads);
+    ForceField records, arrays, switched;
+    arrays.set_record_limit(0);
+    const ForceSums a = records.compute(s, list, threads);
+    const ForceSums b = arrays.compute(s, list, threads);
+    CHECK(a.energy > 0);
+    CHECK(a.energy == b.energy);
+    CHECK(a.max_overlap == b.max_overlap);
+    CHECK(a.pair_force2 == b.pair_force2);
+    CHECK(records.fx() == arrays.fx());
+    CHECK(records.fy() == arrays.fy());
+    CHECK(records.fz() == arrays.fz());
+    CHECK(records.stiffness() == arrays.stiffness());
+    for (std::size_t limit : {std::size_t{0}, r.size(), std::size_t{0}}) {
+      switched.set_record_limit(limit);
+      const ForceSums c = switched.compute(s, list, threads);
+      CHECK(c.energy == a.energy);
+      CHECK(switched.fx() == records.fx());
+      CHECK(switched.stiffness() == records.stiffness());
+    }
+  }
+}
