@@ -64,13 +64,12 @@ std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offs
 
 // Where the pair law reads a neighbour j's centre and radius: the 32-byte records (one cache
 // line per neighbour, which GCC loads whole and transposes into lanes), or the state's four
-// arrays (four gathers, four lines). The same values either way, so the same bits.
+// arrays (four gathers, four lines). The same values either way, so the same bits. The record
+// is read through a reference: returned by value, GCC 12 gathered its members one by one in
+// some builds (as slow as the arrays; bench/README.md, "One record per neighbour").
 struct RecordLoad {
   const SphereRecord* sphere;
-  SphereRecord operator()(std::int32_t j) const {
-    const SphereRecord& c = sphere[j];
-    return {c.x, c.y, c.z, c.r};  // member by member: a whole-struct copy does not vectorise
-  }
+  const SphereRecord& operator()(std::int32_t j) const { return sphere[j]; }
 };
 struct ArrayLoad {
   const double *x, *y, *z, *radius;
@@ -91,7 +90,7 @@ void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double sc
   const std::size_t m = b.m;
 #pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(ox, oy, oz, orad, px, py, pz, pk : 64)
   for (std::size_t k = 0; k < m; ++k) {
-    const SphereRecord c = load(bj[k]);
+    const auto& c = load(bj[k]);  // a reference to the record, or a temporary of the arrays' values
     const PairForce q = overlap_pair(ox[k] - c.x, oy[k] - c.y, oz[k] - c.z, scale * (orad[k] + c.r), pair_weight(orad[k], c.r, inv_rc3));
     energy += q.energy;
     max_overlap = std::max(max_overlap, q.delta);
