@@ -100,7 +100,14 @@ class ForceField {
   // Up to this many spheres the pair law reads a 32-byte copy of each sphere's centre and
   // radius, made at each evaluation (32 bytes per sphere, at most 16 MB); above it the state's
   // four arrays, so that 10^6 spheres stay within 300 bytes each. The same bits either way.
+  // AVX-512 builds only: there the records' loads replace four gathers per 8 pairs (0.80× the
+  // evaluation at 10^5); AVX2 builds load either layout element by element, and the copy made
+  // them 1.05× slower (bench/README.md, "One record per neighbour").
+#if defined(__AVX512F__)
   static constexpr std::size_t default_record_limit = std::size_t{1} << 19;
+#else
+  static constexpr std::size_t default_record_limit = 0;
+#endif
   void set_record_limit(std::size_t n) { record_limit_ = n; }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
