@@ -98,13 +98,14 @@ class ForceField {
   std::vector<double> fz() const { return component(f_, &ForceRecord::fz); }
   std::vector<double> stiffness() const { return component(f_, &ForceRecord::km); }
   // Up to this many spheres the pair law reads a 32-byte copy of each sphere's centre and
-  // radius, made at each evaluation (32 bytes per sphere, at most 16 MB); above it the state's
-  // four arrays, so that 10^6 spheres stay within 300 bytes each. The same bits either way.
-  // AVX-512 builds only: there the records' loads replace four gathers per 8 pairs (0.80× the
-  // evaluation at 10^5); AVX2 builds load either layout element by element, and the copy made
-  // them 1.05× slower (bench/README.md, "One record per neighbour").
+  // radius, made at each evaluation (32 bytes per sphere, at most 8 MB); above it the state's
+  // four arrays. The same bits either way. AVX-512 builds only: there the records' loads
+  // replace four gathers per 8 pairs (0.84× the evaluation at 10^5, packings of 2.5·10^5
+  // spheres 0.90–0.95×; at 4.4·10^5, out of cache, the copy ate the gain). AVX2 builds load
+  // either layout element by element, and the copy made them 1.05× slower (bench/README.md,
+  // "One record per neighbour").
 #if defined(__AVX512F__)
-  static constexpr std::size_t default_record_limit = std::size_t{1} << 19;
+  static constexpr std::size_t default_record_limit = std::size_t{1} << 18;
 #else
   static constexpr std::size_t default_record_limit = 0;
 #endif
