@@ -80,7 +80,7 @@ inline double inverse_cube(double contact_radius) {
 // CPU seconds thread 0 spent in the phases of ForceField::compute, summed over calls (the
 // benchmarks' breakdown of a step: bench_kernels --breakdown; waiting threads spin).
 struct ForcePhaseTimes {
-  double zero = 0;    // the output zeroed
+  double zero = 0;    // the output zeroed (and the spheres' records copied, where they are used)
   double pairs = 0;   // thread 0's pairs (pair law and scatter)
   double wait = 0;    // waiting for the other threads' pairs
   double reduce = 0;  // the private buffers added into the output
