@@ -76,17 +76,13 @@ struct ArrayLoad {
   SphereRecord operator()(std::int32_t j) const { return {x[j], y[j], z[j], radius[j]}; }
 };
 
-struct LawSums {
-  double energy = 0, max_overlap = 0, force2 = 0;
-};
-
 // Phase 1 of a block: the pair law of pairs [0, b.m), vectorised over pairs, into b.px … b.pk;
 // the sums go on from `sums`.
 template <class Load>
-void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double scale, double inv_rc3, LawSums& sums) {
+void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double scale, double inv_rc3, ForceSums& sums) {
   const double *ox = b.ox, *oy = b.oy, *oz = b.oz, *orad = b.orad;
   double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
-  double energy = sums.energy, max_overlap = sums.max_overlap, force2 = sums.force2;
+  double energy = sums.energy, max_overlap = sums.max_overlap, force2 = sums.pair_force2;
   const std::size_t m = b.m;
 #pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(ox, oy, oz, orad, px, py, pz, pk : 64)
   for (std::size_t k = 0; k < m; ++k) {
@@ -100,7 +96,7 @@ void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double sc
     pz[k] = q.fz;
     pk[k] = q.stiffness;
   }
-  sums = {energy, max_overlap, force2};
+  sums = {energy, max_overlap, force2};  // ForceSums' order: energy, max_overlap, pair_force2
 }
 
 }  // namespace
@@ -168,7 +164,7 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const RecordLoad records{sphere_.data()};
   const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
   ForceRecord* g = t == 0 ? f_.data() : buffer_[u].data();
-  LawSums law;
+  ForceSums sums;
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
   // sphere in a monodisperse packing) vectorise this way; per-sphere inner loops would not.
@@ -181,8 +177,8 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
     owner = fill_owners(b, owner, offset, s);
     const std::int32_t* bi = b.owner;
     const std::int32_t* bj = list.neighbours() + b.first;
-    if (use_records_) block_law(b, bj, records, scale, inv_rc3, law);
-    else block_law(b, bj, arrays, scale, inv_rc3, law);
+    if (use_records_) block_law(b, bj, records, scale, inv_rc3, sums);
+    else block_law(b, bj, arrays, scale, inv_rc3, sums);
     const double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
     const std::size_t m = b.m;
     for (std::size_t k = 0; k < m; ++k) {
@@ -192,10 +188,6 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
       c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
   }
-  ForceSums sums;
-  sums.energy = law.energy;
-  sums.max_overlap = law.max_overlap;
-  sums.pair_force2 = law.force2;
   return sums;
 }
 
