@@ -389,6 +389,7 @@ TEST_CASE("forces: the pair law reads the sphere records or the state's arrays w
     NeighbourList list(0.2);
     list.build(s, lv, threads);
     ForceField records, arrays, switched;
+    records.set_record_limit(r.size());  // on in every build (the default is 0 without AVX-512)
     arrays.set_record_limit(0);
     const ForceSums a = records.compute(s, list, threads);
     const ForceSums b = arrays.compute(s, list, threads);
