@@ -97,11 +97,11 @@ void scan_members(const LevelSearch& q, std::int32_t first, std::int32_t last, s
   out.resize(found);
 }
 
-// Runs fill(i, out) for every sphere i < n, in chunks of kBuildChunk spheres handed out
-// dynamically (small spheres search every larger level, large ones few: equal sphere counts
-// per thread would leave one waiting), each chunk into its own list; a list that the caller
-// joins in chunk order is the same whichever thread did which chunk. Lists keep their
-// capacity from build to build. Returns the number of chunks.
+// Runs fill(first, last, out) for every chunk [first, last) of kBuildChunk spheres (the last
+// one shorter), handed out dynamically (small spheres search every larger level, large ones
+// few: equal sphere counts per thread would leave one waiting), each chunk into its own list; a
+// list that the caller joins in chunk order is the same whichever thread did which chunk.
+// Lists keep their capacity from build to build. Returns the number of chunks.
 template <class Fill>
 std::size_t fill_chunks(std::size_t n, int threads, std::vector<std::vector<std::int32_t>>& lists, Fill fill) {
   const std::size_t chunks = (n + kBuildChunk - 1) / kBuildChunk;
@@ -112,7 +112,7 @@ std::size_t fill_chunks(std::size_t n, int threads, std::vector<std::vector<std:
     // threads fill, share cache lines with it (false sharing at each append).
     std::vector<std::int32_t> out = std::move(lists[chunk]);
     out.clear();
-    for (std::size_t i = chunk * kBuildChunk; i < std::min(n, (chunk + 1) * kBuildChunk); ++i) fill(i, out);
+    fill(chunk * kBuildChunk, std::min(n, (chunk + 1) * kBuildChunk), out);
     lists[chunk] = std::move(out);
   }
   return chunks;
@@ -184,16 +184,14 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   collect_partners(s, levels, threads);
   // Counts go straight into offset_[i + 1], summed to offsets below (no scratch array).
   offset_.assign(n + 1, 0);
-  const std::size_t chunks = fill_chunks(n, threads, local_, [&](std::size_t i, std::vector<std::int32_t>& out) {
-    const std::size_t before = out.size();
-    find_pairs(s, levels, i, out);
-    offset_[i + 1] = out.size() - before;
+  const std::size_t chunks = fill_chunks(n, threads, local_, [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
+    for (std::size_t i = first; i < last; ++i) {
+      const std::size_t before = out.size();
+      find_pairs(s, levels, i, out);
+      offset_[i + 1] = out.size() - before;
+    }
   });
-  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
-  neighbour_.resize(offset_[n]);
-#pragma omp parallel for schedule(static) num_threads(threads)
-  for (std::size_t chunk = 0; chunk < chunks; ++chunk)
-    std::copy(local_[chunk].begin(), local_[chunk].end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[chunk * kBuildChunk]));
+  join_chunks(chunks, threads);
   split_ = weighted_splits(offset_, threads);
   mark_touched_blocks(threads);
 
@@ -205,13 +203,22 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   ++builds_;
 }
 
+void NeighbourList::join_chunks(std::size_t chunks, int threads) {
+  const std::size_t n = offset_.size() - 1;
+  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
+  neighbour_.resize(offset_[n]);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk)
+    std::copy(local_[chunk].begin(), local_[chunk].end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[chunk * kBuildChunk]));
+}
+
 bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& levels, int threads) {
   const std::size_t n = s.size(), nl = levels.size();
   // Only at a scale at least the build's: a pair looked at now then keeps a gap of at least
   // scale_b·skin, and the rule's growth term, counted from the build, covers any later growth.
   if (mover_share_ <= 0.0 || slack_.size() != nl || s.scale < scale_ref_) return false;
   std::vector<double> rest(nl, 0.0);
-  const std::vector<std::int32_t> movers = select_movers(s, levels, rest);
+  const std::vector<std::int32_t> movers = select_movers(s, levels, rest, threads);
   if (static_cast<double>(movers.size()) > kMaxMovers * static_cast<double>(n)) return false;
   // With the movers reset, the others' d_i + d_j + S must leave a fifth of every skin.
   std::vector<double> slack(nl);
@@ -220,7 +227,7 @@ bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& 
   for (std::size_t p = 0; p < nl; ++p)
     for (std::size_t q = p; q < nl; ++q)
       if (gap_used(levels, p, q, rest, slack, growth) >= 0.8 * scale_ref_ * skin_[p * nl + q]) return false;
-  splice_rows(search_movers(s, levels, movers));
+  splice_rows(search_movers(s, levels, movers), threads);
   for (const std::int32_t m : movers) {
     const auto i = static_cast<std::size_t>(m);
     x_ref_[i] = static_cast<float>(s.x[i]);
@@ -235,7 +242,7 @@ bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& 
 }
 
 std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, const std::vector<GridLevel>& levels,
-                                                       std::vector<double>& rest) {
+                                                       std::vector<double>& rest, int threads) {
   const std::size_t n = s.size(), nl = levels.size();
   // A level's allowance: the smallest skin of its pairs of levels, in unit-box lengths.
   std::vector<double> allowance(nl, 0.0);
@@ -245,18 +252,35 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
     allowance[p] = mover_share_ * scale_ref_ * smallest;
   }
   mover_.assign(n, 0);
-  std::vector<std::int32_t> movers;
+  // Each thread its static range: its movers ascending, joined in thread order (the same list
+  // as one thread's), and its levels' largest displacement of the others.
+  std::vector<std::vector<std::int32_t>> found(static_cast<std::size_t>(threads));
+  std::vector<double> rest_of(static_cast<std::size_t>(threads) * nl, 0.0);
   const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data();
   const float *xr = x_ref_.data(), *yr = y_ref_.data(), *zr = z_ref_.data();
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto p = static_cast<std::size_t>(level_of_[i]);
-    const double d = std::sqrt(displacement2_sphere(i, px, py, pz, xr, yr, zr)) + ref_error;
-    if (d > allowance[p]) {
-      mover_[i] = 1;
-      movers.push_back(static_cast<std::int32_t>(i));
-    } else {
-      rest[p] = std::max(rest[p], d);
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    const IndexRange r = static_range(n, t, threads);
+    std::vector<std::int32_t>& mine = found[static_cast<std::size_t>(t)];
+    std::vector<double> mine_rest(nl, 0.0);  // this thread's own: the shared slots would share a cache line
+    for (std::size_t i = r.begin; i < r.end; ++i) {
+      const auto p = static_cast<std::size_t>(level_of_[i]);
+      const double d = std::sqrt(displacement2_sphere(i, px, py, pz, xr, yr, zr)) + ref_error;
+      if (d > allowance[p]) {
+        mover_[i] = 1;
+        mine.push_back(static_cast<std::int32_t>(i));
+      } else {
+        mine_rest[p] = std::max(mine_rest[p], d);
+      }
     }
+    std::copy(mine_rest.begin(), mine_rest.end(), rest_of.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(t) * nl));
+  }
+  std::vector<std::int32_t> movers;
+  for (int t = 0; t < threads; ++t) {
+    const auto& mine = found[static_cast<std::size_t>(t)];
+    movers.insert(movers.end(), mine.begin(), mine.end());
+    for (std::size_t p = 0; p < nl; ++p) rest[p] = std::max(rest[p], rest_of[static_cast<std::size_t>(t) * nl + p]);
   }
   return movers;
 }
@@ -280,37 +304,39 @@ std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(
   return added;
 }
 
-void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added) {
+void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added, int threads) {
   const std::size_t n = offset_.size() - 1;
-  // Forward, in place: each row keeps its pairs without a mover (writes never pass reads).
-  std::size_t kept = 0, row_begin = 0;
-  for (std::size_t r = 0; r < n; ++r) {
-    const std::size_t row_end = offset_[r + 1];
-    offset_[r] = kept;
-    if (!mover_[r])
-      for (std::size_t k = row_begin; k < row_end; ++k) {
-        const std::int32_t j = neighbour_[k];
-        neighbour_[kept] = j;
-        kept += !mover_[static_cast<std::size_t>(j)];
-      }
-    row_begin = row_end;
-  }
-  offset_[n] = kept;
-  // Backward: each row moves up by the added pairs of the rows before it and takes its own
-  // after its kept ones (the rows above are in place already, those below not yet moved).
-  neighbour_.resize(kept + added.size());
-  std::int32_t* nb = neighbour_.data();
-  std::size_t a = added.size();
-  for (std::size_t r = n; r-- > 0;) {
-    const std::size_t begin = offset_[r], end = offset_[r + 1];
-    std::size_t own = 0;
-    while (own < a && static_cast<std::size_t>(added[a - own - 1].first) == r) ++own;
-    const std::size_t shift = a - own;  // added pairs of the rows before r
-    std::copy_backward(nb + begin, nb + end, nb + end + shift);
-    for (std::size_t t = 0; t < own; ++t) nb[end + shift + t] = added[a - own + t].second;
-    offset_[r + 1] = end + shift + own;
-    a -= own;
-  }
+  // Each chunk of rows written afresh into its list (the build's, idle between builds), then
+  // joined as a build joins them: a row keeps its pairs without a mover, then takes its added
+  // pairs (ascending by row, in the order found). A chunk reads and rewrites only its own
+  // offsets offset_[first + 1 .. last]; its first row's old start is read before any is written.
+  std::vector<std::size_t> chunk_start((n + kBuildChunk - 1) / kBuildChunk);
+  for (std::size_t c = 0; c < chunk_start.size(); ++c) chunk_start[c] = offset_[c * kBuildChunk];
+  const std::int32_t* nb = neighbour_.data();
+  const auto fill = [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
+    const auto row_of = [](const auto& pair, std::int32_t row) { return pair.first < row; };
+    auto a = std::lower_bound(added.begin(), added.end(), static_cast<std::int32_t>(first), row_of);
+    const auto a_end = std::lower_bound(a, added.end(), static_cast<std::int32_t>(last), row_of);
+    std::size_t row_begin = chunk_start[first / kBuildChunk];
+    // Room for the chunk's old pairs and its new ones (sized exactly, not doubled); every old
+    // pair is written and the count moves on where it holds no mover (no branch to mispredict).
+    out.resize(offset_[last] - row_begin + static_cast<std::size_t>(a_end - a));
+    std::int32_t* dst = out.data();
+    std::size_t w = 0;
+    for (std::size_t r = first; r < last; ++r) {
+      const std::size_t row_end = offset_[r + 1], before = w;
+      if (!mover_[r])
+        for (std::size_t k = row_begin; k < row_end; ++k) {
+          dst[w] = nb[k];
+          w += !mover_[static_cast<std::size_t>(nb[k])];
+        }
+      for (; a != a_end && static_cast<std::size_t>(a->first) == r; ++a) dst[w++] = a->second;
+      offset_[r + 1] = w - before;
+      row_begin = row_end;
+    }
+    out.resize(w);
+  };
+  join_chunks(fill_chunks(n, threads, local_, fill), threads);
 }
 
 void NeighbourList::bin_levels(const SphereState& s, std::vector<GridLevel>& levels) const {
@@ -439,12 +465,14 @@ void NeighbourList::collect_partners(const SphereState& s, const std::vector<Gri
   for (std::size_t p = 0; p < nl; ++p)
     for (std::size_t q = p + 1; q < nl; ++q) searches[q] = searches[q] || from_larger_[p * nl + q];
   if (std::find(searches.begin(), searches.end(), 1) == searches.end()) return;
-  const std::size_t chunks = fill_chunks(n, threads, found_, [&](std::size_t i, std::vector<std::int32_t>& out) {
-    const std::size_t q = static_cast<std::size_t>(level_of_[i]);
-    if (!searches[q]) return;
-    out.push_back(-static_cast<std::int32_t>(i) - 1);
-    for (std::size_t p = 0; p < q; ++p)
-      if (from_larger_[p * nl + q]) search_level(s, levels[p], i, false, skin_[p * nl + q], out);
+  const std::size_t chunks = fill_chunks(n, threads, found_, [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
+    for (std::size_t i = first; i < last; ++i) {
+      const std::size_t q = static_cast<std::size_t>(level_of_[i]);
+      if (!searches[q]) continue;
+      out.push_back(-static_cast<std::int32_t>(i) - 1);
+      for (std::size_t p = 0; p < q; ++p)
+        if (from_larger_[p * nl + q]) search_level(s, levels[p], i, false, skin_[p * nl + q], out);
+    }
   });
   // Counting sort by the smaller sphere: partner_start_[j] ends as the first of j's partners.
   partner_start_.assign(n + 1, 0);

@@ -140,14 +140,18 @@ class NeighbourList {
   // Appends the members j of one level within σ_ij + skin of sphere i (j > i if `same`).
   void search_level(const SphereState& s, const GridLevel& level, std::size_t i, bool same, double skin,
                     std::vector<std::int32_t>& out) const;
-  // Partial updates: the movers (flags in mover_) and each level's largest displacement of
-  // the others; the movers' pairs (lower index first) in the order found; the rows with the
-  // movers' old pairs taken out and these put in, in place.
+  // Partial updates, each on all threads where it reads every sphere or row: the movers (flags
+  // in mover_) and each level's largest displacement of the others; the movers' pairs (lower
+  // index first) in the order found; the rows rewritten chunk by chunk into local_, the
+  // movers' old pairs taken out and these put in after each row's kept ones, then joined.
   std::vector<std::int32_t> select_movers(const SphereState& s, const std::vector<GridLevel>& levels,
-                                          std::vector<double>& rest);
+                                          std::vector<double>& rest, int threads);
   std::vector<std::pair<std::int32_t, std::int32_t>> search_movers(const SphereState& s, std::vector<GridLevel>& levels,
                                                                    const std::vector<std::int32_t>& movers) const;
-  void splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added);
+  void splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added, int threads);
+  // The chunks' lists (local_) joined into the list: row counts in offset_[i + 1] summed to
+  // offsets, each chunk copied to its rows' place.
+  void join_chunks(std::size_t chunks, int threads);
 
   double kappa_;
   std::vector<std::size_t> offset_;

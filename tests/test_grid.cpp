@@ -469,6 +469,63 @@ TEST_CASE("grid: partial updates of the movers keep every contact, each pair onc
   CHECK(list.updates() == updates);
 }
 
+TEST_CASE("grid: partial updates give the same list, entry for entry, on 1, 2 and 3 threads") {
+  // 5000 spheres (ten chunks of the build's and the update's schedule); every 150th moves 0.3 of
+  // the smallest radius per round, the rest jitter. Each thread count runs the same rounds; the
+  // offsets and the neighbours must agree to the entry after every round (the updates' chunks
+  // are joined in order, the movers collected per thread in index order).
+  std::vector<double> r;
+  std::mt19937_64 rng(91);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < 5000; ++k) r.push_back(k % 7 == 0 ? 0.3 : 0.1 * (1.0 + u(rng)));
+  std::sort(r.begin(), r.end());
+  const double scale = scale_for(r, 0.5);
+  const SphereState start = random_state(r, scale, 92);
+  using Snapshot = std::pair<std::vector<std::size_t>, std::vector<std::int32_t>>;
+  const auto run = [&](int threads, long& updates) {
+    SphereState s = start;
+    std::vector<GridLevel> levels = make_levels(s.radius);
+    NeighbourList list(0.2);
+    list.set_mover_share(0.25);
+    list.build(s, levels, threads);
+    std::mt19937_64 kick(93);
+    std::normal_distribution<double> g(0.0, 1.0);
+    const double unit = scale * levels[0].r_min;
+    std::vector<Snapshot> out;
+    for (int round = 0; round < 30; ++round) {
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        const double a = (i % 150 == 3 ? 0.3 / std::sqrt(3.0) : 0.005) * unit;
+        s.x[i] += a * g(kick); s.y[i] += a * g(kick); s.z[i] += a * g(kick);
+        s.x[i] -= std::floor(s.x[i]); s.y[i] -= std::floor(s.y[i]); s.z[i] -= std::floor(s.z[i]);
+      }
+      std::vector<double> disp(levels.size(), 0.0);
+      for (std::size_t q = 0; q < levels.size(); ++q)
+        for (std::size_t i = levels[q].begin; i < levels[q].end; ++i)
+          disp[q] = std::max(disp[q], std::sqrt(displacement2_sphere(i, s.x.data(), s.y.data(), s.z.data(), list.x_ref().data(),
+                                                                     list.y_ref().data(), list.z_ref().data())));
+      if (list.needs_rebuild(disp, s.scale, levels) && !list.update_movers(s, levels, threads)) list.build(s, levels, threads);
+      out.emplace_back(list.offsets(), std::vector<std::int32_t>(list.neighbours(), list.neighbours() + list.pairs()));
+    }
+    updates = list.updates();
+    return out;
+  };
+  long updates1 = 0;
+  const std::vector<Snapshot> one = run(1, updates1);
+  CHECK(updates1 >= 5);
+  for (int threads : {2, 3}) {
+    CAPTURE(threads);
+    long updates = 0;
+    const std::vector<Snapshot> many = run(threads, updates);
+    CHECK(updates == updates1);
+    REQUIRE(many.size() == one.size());
+    for (std::size_t k = 0; k < one.size(); ++k) {
+      CAPTURE(k);
+      CHECK(many[k].first == one[k].first);
+      CHECK(many[k].second == one[k].second);
+    }
+  }
+}
+
 TEST_CASE("grid: the independent overlap check agrees with brute force") {
   std::mt19937_64 rng(71);
   std::uniform_real_distribution<double> u(0.0, 1.0);
