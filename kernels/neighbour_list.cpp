@@ -40,6 +40,8 @@ namespace {
 constexpr double kSparseEntries = 0.25;
 // Partial updates: at most this share of the spheres may be movers, or the list is rebuilt.
 constexpr double kMaxMovers = 0.01;
+// Levels of at least this many spheres are binned on all threads.
+constexpr std::size_t kParallelBin = 1 << 15;
 // Spheres per chunk of the list build's dynamic schedule.
 constexpr std::size_t kBuildChunk = 512;
 // Cost of visiting one z-run of cells in a level search, in candidates tested: one state at
@@ -120,7 +122,7 @@ std::size_t fill_chunks(std::size_t n, int threads, std::vector<std::vector<std:
 
 }  // namespace
 
-void bin_level(const SphereState& s, GridLevel& level, double scale, double max_skin) {
+void bin_level(const SphereState& s, GridLevel& level, double scale, double max_skin, int threads) {
   const std::size_t count = level.end - level.begin;
   // Cell edge ≥ the largest cutoff of a pair with a sphere of this level: 2·R_max + skin.
   const double cutoff = scale * (2.0 * level.r_max + max_skin);
@@ -130,19 +132,42 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
   n = std::min(n, std::max(1, static_cast<int>(cap)));
   level.cells = n;
   const std::size_t ncell = static_cast<std::size_t>(n) * n * n;
-  level.cell_start.assign(ncell + 1, 0);
+  level.cell_start.resize(ncell + 1);
   level.members.resize(count);
+  // Counting sort by cell, the members of a cell ascending. Dense levels (no more cells than
+  // spheres) on all threads: each counts its static range's spheres per cell and writes them
+  // after the lower ranges' ones in each cell, which is one thread's order.
+  const int parts = threads > 1 && ncell <= count && count >= kParallelBin ? threads : 1;
   std::vector<std::int32_t> cell(count);
-  for (std::size_t k = 0; k < count; ++k) {
-    const std::size_t i = level.begin + k;
-    const int c = (cell_of(s.x[i], n) * n + cell_of(s.y[i], n)) * n + cell_of(s.z[i], n);
-    cell[k] = c;
-    ++level.cell_start[static_cast<std::size_t>(c) + 1];
+  std::vector<std::int32_t> slot(static_cast<std::size_t>(parts) * ncell, 0);  // per range: its count, then its next slot, per cell
+#pragma omp parallel num_threads(parts)
+  {
+    const int t = omp_get_thread_num();
+    const IndexRange r = static_range(count, t, parts);
+    std::int32_t* mine = slot.data() + static_cast<std::size_t>(t) * ncell;
+    for (std::size_t k = r.begin; k < r.end; ++k) {
+      const std::size_t i = level.begin + k;
+      const int c = (cell_of(s.x[i], n) * n + cell_of(s.y[i], n)) * n + cell_of(s.z[i], n);
+      cell[k] = c;
+      ++mine[c];
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      std::int32_t at = 0;
+      for (std::size_t c = 0; c < ncell; ++c) {
+        level.cell_start[c] = at;
+        for (std::size_t u = 0; u < static_cast<std::size_t>(parts); ++u) {
+          const std::int32_t in_range = slot[u * ncell + c];
+          slot[u * ncell + c] = at;
+          at += in_range;
+        }
+      }
+      level.cell_start[ncell] = at;
+    }
+    for (std::size_t k = r.begin; k < r.end; ++k)
+      level.members[static_cast<std::size_t>(mine[static_cast<std::size_t>(cell[k])]++)] = static_cast<std::int32_t>(level.begin + k);
   }
-  for (std::size_t c = 0; c < ncell; ++c) level.cell_start[c + 1] += level.cell_start[c];
-  std::vector<std::int32_t> fill(level.cell_start.begin(), level.cell_start.end() - 1);
-  for (std::size_t k = 0; k < count; ++k)
-    level.members[static_cast<std::size_t>(fill[static_cast<std::size_t>(cell[k])]++)] = static_cast<std::int32_t>(level.begin + k);
 }
 
 void spatial_order(SphereState& s, const std::vector<GridLevel>& levels, double scale, double kappa) {
@@ -174,7 +199,7 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   const std::size_t n = s.size();
   const std::size_t nl = levels.size();
   adapt_skins(levels, s.scale);
-  bin_levels(s, levels);
+  bin_levels(s, levels, threads);
   choose_search_sides(levels, s.scale);
   // Level of each sphere index (levels are contiguous ranges).
   level_of_.resize(n);
@@ -227,7 +252,7 @@ bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& 
   for (std::size_t p = 0; p < nl; ++p)
     for (std::size_t q = p; q < nl; ++q)
       if (gap_used(levels, p, q, rest, slack, growth) >= 0.8 * scale_ref_ * skin_[p * nl + q]) return false;
-  splice_rows(search_movers(s, levels, movers), threads);
+  splice_rows(search_movers(s, levels, movers, threads), threads);
   for (const std::int32_t m : movers) {
     const auto i = static_cast<std::size_t>(m);
     x_ref_[i] = static_cast<float>(s.x[i]);
@@ -286,20 +311,31 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
 }
 
 std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(const SphereState& s, std::vector<GridLevel>& levels,
-                                                                                const std::vector<std::int32_t>& movers) const {
+                                                                                const std::vector<std::int32_t>& movers, int threads) const {
   const std::size_t nl = levels.size();
-  bin_levels(s, levels);
-  std::vector<std::pair<std::int32_t, std::int32_t>> added;
-  std::vector<std::int32_t> found;
-  for (const std::int32_t m : movers) {
-    const auto i = static_cast<std::size_t>(m);
-    const auto p = static_cast<std::size_t>(level_of_[i]);
-    found.clear();
-    for (std::size_t q = 0; q < nl; ++q) search_level(s, levels[q], i, false, pair_skin(p, q, nl), found);
-    // Every pair once: a pair of two movers is the smaller one's to add.
-    for (const std::int32_t j : found)
-      if (j != m && !(mover_[static_cast<std::size_t>(j)] && j < m)) added.emplace_back(std::min(m, j), std::max(m, j));
+  bin_levels(s, levels, threads);
+  // Each thread searches a static range of the movers; the ranges' pairs joined in thread
+  // order are one thread's, in the order found.
+  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> part(static_cast<std::size_t>(threads));
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    const IndexRange r = static_range(movers.size(), t, threads);
+    auto& mine = part[static_cast<std::size_t>(t)];
+    std::vector<std::int32_t> found;
+    for (std::size_t k = r.begin; k < r.end; ++k) {
+      const std::int32_t m = movers[k];
+      const auto i = static_cast<std::size_t>(m);
+      const auto p = static_cast<std::size_t>(level_of_[i]);
+      found.clear();
+      for (std::size_t q = 0; q < nl; ++q) search_level(s, levels[q], i, false, pair_skin(p, q, nl), found);
+      // Every pair once: a pair of two movers is the smaller one's to add.
+      for (const std::int32_t j : found)
+        if (j != m && !(mover_[static_cast<std::size_t>(j)] && j < m)) mine.emplace_back(std::min(m, j), std::max(m, j));
+    }
   }
+  std::vector<std::pair<std::int32_t, std::int32_t>> added;
+  for (const auto& mine : part) added.insert(added.end(), mine.begin(), mine.end());
   std::stable_sort(added.begin(), added.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   return added;
 }
@@ -339,12 +375,12 @@ void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::i
   join_chunks(fill_chunks(n, threads, local_, fill), threads);
 }
 
-void NeighbourList::bin_levels(const SphereState& s, std::vector<GridLevel>& levels) const {
+void NeighbourList::bin_levels(const SphereState& s, std::vector<GridLevel>& levels, int threads) const {
   const std::size_t nl = levels.size();
   for (std::size_t q = 0; q < nl; ++q) {
     double widest = 0.0;
     for (std::size_t p = 0; p <= q; ++p) widest = std::max(widest, skin_[p * nl + q]);
-    bin_level(s, levels[q], s.scale, widest);
+    bin_level(s, levels[q], s.scale, widest, threads);
   }
 }
 

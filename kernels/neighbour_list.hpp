@@ -56,8 +56,9 @@ struct GridLevel {
   std::vector<std::int32_t> members;    // sphere indices sorted by cell
 };
 
-// Bins the spheres of one level into its periodic cell grid, cells ≥ 2·R_max + max_skin.
-void bin_level(const SphereState& s, GridLevel& level, double scale, double max_skin);
+// Bins the spheres of one level into its periodic cell grid, cells ≥ 2·R_max + max_skin (the
+// same members, in the same order, on any number of threads).
+void bin_level(const SphereState& s, GridLevel& level, double scale, double max_skin, int threads = 1);
 
 // Orders the spheres of each level by cell of a grid of cells ≥ 2·R_max,q·(1 + κ) (cache
 // locality of the pair loops) and permutes all arrays; levels stay contiguous index ranges.
@@ -124,7 +125,7 @@ class NeighbourList {
   // The skin of the pair of levels p and q in either order (skin_ holds p ≤ q).
   double pair_skin(std::size_t p, std::size_t q, std::size_t nl) const { return skin_[std::min(p, q) * nl + std::max(p, q)]; }
   // Every level binned at the current positions, cells sized for its widest skin.
-  void bin_levels(const SphereState& s, std::vector<GridLevel>& levels) const;
+  void bin_levels(const SphereState& s, std::vector<GridLevel>& levels, int threads) const;
   // touched_ from the split and the neighbours (after both are built).
   void mark_touched_blocks(int threads);
   // For each pair of levels p < q, whether its pairs are found from level q's spheres
@@ -147,7 +148,7 @@ class NeighbourList {
   std::vector<std::int32_t> select_movers(const SphereState& s, const std::vector<GridLevel>& levels,
                                           std::vector<double>& rest, int threads);
   std::vector<std::pair<std::int32_t, std::int32_t>> search_movers(const SphereState& s, std::vector<GridLevel>& levels,
-                                                                   const std::vector<std::int32_t>& movers) const;
+                                                                   const std::vector<std::int32_t>& movers, int threads) const;
   void splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added, int threads);
   // The chunks' lists (local_) joined into the list: row counts in offset_[i + 1] summed to
   // offsets, each chunk copied to its rows' place.

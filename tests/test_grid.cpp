@@ -325,6 +325,33 @@ TEST_CASE("grid: 1, 2 and 4 threads give the same list") {
   }
 }
 
+TEST_CASE("grid: a dense level is binned the same on 1, 2 and 3 threads, each cell's members ascending") {
+  // 40 000 equal spheres (above the size from which bin_level uses every thread), about 2 per cell.
+  const std::vector<double> r(40000, 1.0);
+  const SphereState s = random_state(r, scale_for(r, 0.6), 57);
+  std::vector<GridLevel> levels = make_levels(s.radius);
+  REQUIRE(levels.size() == 1);
+  GridLevel one = levels[0];
+  bin_level(s, one, s.scale, 0.4, 1);
+  const int m = one.cells;
+  REQUIRE(static_cast<std::size_t>(m) * m * m <= s.size());
+  REQUIRE(one.cell_start.back() == static_cast<std::int32_t>(s.size()));
+  for (std::size_t c = 0; c + 1 < one.cell_start.size(); ++c)
+    for (std::int32_t k = one.cell_start[c]; k < one.cell_start[c + 1]; ++k) {
+      const auto i = static_cast<std::size_t>(one.members[static_cast<std::size_t>(k)]);
+      CHECK(static_cast<std::size_t>((cell_of(s.x[i], m) * m + cell_of(s.y[i], m)) * m + cell_of(s.z[i], m)) == c);
+      if (k > one.cell_start[c]) CHECK(one.members[static_cast<std::size_t>(k) - 1] < one.members[static_cast<std::size_t>(k)]);
+    }
+  for (int threads : {2, 3}) {
+    CAPTURE(threads);
+    GridLevel many = levels[0];
+    bin_level(s, many, s.scale, 0.4, threads);
+    CHECK(many.cells == one.cells);
+    CHECK(many.cell_start == one.cell_start);
+    CHECK(many.members == one.members);
+  }
+}
+
 TEST_CASE("grid: no contact is missed while needs_rebuild says the list is good") {
   // Move spheres by random displacements of growing size and grow the radii; whenever the
   // rebuild rule says the list is still good, every contact (r < σ) must be in it.
