@@ -137,20 +137,18 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
   // Counting sort by cell, the members of a cell ascending. Dense levels (no more cells than
   // spheres) on all threads: each counts its static range's spheres per cell and writes them
   // after the lower ranges' ones in each cell, which is one thread's order.
+  // The cell is computed twice (count, then place): cheaper in memory than keeping it.
   const int parts = threads > 1 && ncell <= count && count >= kParallelBin ? threads : 1;
-  std::vector<std::int32_t> cell(count);
   std::vector<std::int32_t> slot(static_cast<std::size_t>(parts) * ncell, 0);  // per range: its count, then its next slot, per cell
+  const auto cell = [&](std::size_t i) {
+    return static_cast<std::size_t>((cell_of(s.x[i], n) * n + cell_of(s.y[i], n)) * n + cell_of(s.z[i], n));
+  };
 #pragma omp parallel num_threads(parts)
   {
     const int t = omp_get_thread_num();
     const IndexRange r = static_range(count, t, parts);
     std::int32_t* mine = slot.data() + static_cast<std::size_t>(t) * ncell;
-    for (std::size_t k = r.begin; k < r.end; ++k) {
-      const std::size_t i = level.begin + k;
-      const int c = (cell_of(s.x[i], n) * n + cell_of(s.y[i], n)) * n + cell_of(s.z[i], n);
-      cell[k] = c;
-      ++mine[c];
-    }
+    for (std::size_t k = r.begin; k < r.end; ++k) ++mine[cell(level.begin + k)];
 #pragma omp barrier
 #pragma omp single
     {
@@ -165,8 +163,10 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
       }
       level.cell_start[ncell] = at;
     }
-    for (std::size_t k = r.begin; k < r.end; ++k)
-      level.members[static_cast<std::size_t>(mine[static_cast<std::size_t>(cell[k])]++)] = static_cast<std::int32_t>(level.begin + k);
+    for (std::size_t k = r.begin; k < r.end; ++k) {
+      const std::size_t i = level.begin + k;
+      level.members[static_cast<std::size_t>(mine[cell(i)]++)] = static_cast<std::int32_t>(i);
+    }
   }
 }
 
