@@ -143,6 +143,30 @@ double brute_max_overlap(const std::vector<double>& x, const std::vector<double>
   return worst;
 }
 
+// The partial-update tests' rounds: every `every`-th sphere (from index `first`) moves by
+// `jump`·unit per round, the others jitter by `jitter`·unit (normal per axis, √3 in length).
+struct MoverRounds {
+  std::size_t every, first;
+  double jump, jitter, unit;
+  void move(SphereState& s, std::mt19937_64& rng) const {
+    std::normal_distribution<double> g(0.0, 1.0);
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const double a = (i % every == first ? jump / std::sqrt(3.0) : jitter) * unit;
+      s.x[i] += a * g(rng); s.y[i] += a * g(rng); s.z[i] += a * g(rng);
+      s.x[i] -= std::floor(s.x[i]); s.y[i] -= std::floor(s.y[i]); s.z[i] -= std::floor(s.z[i]);
+    }
+  }
+  // Each level's largest displacement since the list's reference positions.
+  static std::vector<double> displacement(const SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list) {
+    std::vector<double> disp(levels.size(), 0.0);
+    for (std::size_t q = 0; q < levels.size(); ++q)
+      for (std::size_t i = levels[q].begin; i < levels[q].end; ++i)
+        disp[q] = std::max(disp[q], std::sqrt(displacement2_sphere(i, s.x.data(), s.y.data(), s.z.data(), list.x_ref().data(),
+                                                                   list.y_ref().data(), list.z_ref().data())));
+    return disp;
+  }
+};
+
 }  // namespace
 
 TEST_CASE("grid: levels are factor-2 bands, contiguous, empty bands dropped") {
@@ -465,21 +489,11 @@ TEST_CASE("grid: partial updates of the movers keep every contact, each pair onc
   CHECK_FALSE(list.update_movers(s, levels, 1));  // off by default
   list.set_mover_share(0.25);
   list.build(s, levels, 2);
-  std::normal_distribution<double> g(0.0, 1.0);
-  const double unit = scale * levels[0].r_min;
+  const MoverRounds rounds{150, 7, 0.3, 0.01, scale * levels[0].r_min};
   int updates = 0, builds = 0, checks = 0;
   for (int round = 0; round < 40; ++round) {
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      const double a = (i % 150 == 7 ? 0.3 / std::sqrt(3.0) : 0.01) * unit;
-      s.x[i] += a * g(rng); s.y[i] += a * g(rng); s.z[i] += a * g(rng);
-      s.x[i] -= std::floor(s.x[i]); s.y[i] -= std::floor(s.y[i]); s.z[i] -= std::floor(s.z[i]);
-    }
-    std::vector<double> disp(levels.size(), 0.0);
-    for (std::size_t q = 0; q < levels.size(); ++q)
-      for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) {
-        const double dx = min_image(s.x[i] - list.x_ref()[i]), dy = min_image(s.y[i] - list.y_ref()[i]), dz = min_image(s.z[i] - list.z_ref()[i]);
-        disp[q] = std::max(disp[q], std::sqrt(dx * dx + dy * dy + dz * dz));
-      }
+    rounds.move(s, rng);
+    const std::vector<double> disp = MoverRounds::displacement(s, levels, list);
     CAPTURE(round);
     if (list.needs_rebuild(disp, s.scale, levels)) {
       if (list.update_movers(s, levels, 2)) ++updates;
@@ -516,20 +530,11 @@ TEST_CASE("grid: partial updates give the same list, entry for entry, on 1, 2 an
     list.set_mover_share(0.25);
     list.build(s, levels, threads);
     std::mt19937_64 kick(93);
-    std::normal_distribution<double> g(0.0, 1.0);
-    const double unit = scale * levels[0].r_min;
+    const MoverRounds rounds{150, 3, 0.3, 0.005, scale * levels[0].r_min};
     std::vector<Snapshot> out;
     for (int round = 0; round < 30; ++round) {
-      for (std::size_t i = 0; i < s.size(); ++i) {
-        const double a = (i % 150 == 3 ? 0.3 / std::sqrt(3.0) : 0.005) * unit;
-        s.x[i] += a * g(kick); s.y[i] += a * g(kick); s.z[i] += a * g(kick);
-        s.x[i] -= std::floor(s.x[i]); s.y[i] -= std::floor(s.y[i]); s.z[i] -= std::floor(s.z[i]);
-      }
-      std::vector<double> disp(levels.size(), 0.0);
-      for (std::size_t q = 0; q < levels.size(); ++q)
-        for (std::size_t i = levels[q].begin; i < levels[q].end; ++i)
-          disp[q] = std::max(disp[q], std::sqrt(displacement2_sphere(i, s.x.data(), s.y.data(), s.z.data(), list.x_ref().data(),
-                                                                     list.y_ref().data(), list.z_ref().data())));
+      rounds.move(s, kick);
+      const std::vector<double> disp = MoverRounds::displacement(s, levels, list);
       if (list.needs_rebuild(disp, s.scale, levels) && !list.update_movers(s, levels, threads)) list.build(s, levels, threads);
       out.emplace_back(list.offsets(), std::vector<std::int32_t>(list.neighbours(), list.neighbours() + list.pairs()));
     }
