@@ -143,6 +143,16 @@ double brute_max_overlap(const std::vector<double>& x, const std::vector<double>
   return worst;
 }
 
+// n radii, sorted: every `every`-th is `large`, the others uniform in [0.1, 0.2).
+std::vector<double> two_sizes(int n, int every, double large, std::uint64_t seed) {
+  std::vector<double> r;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < n; ++k) r.push_back(k % every == 0 ? large : 0.1 * (1.0 + u(rng)));
+  std::sort(r.begin(), r.end());
+  return r;
+}
+
 // The partial-update tests' rounds: every `every`-th sphere (from index `first`) moves by
 // `jump`·unit per round, the others jitter by `jitter`·unit (normal per axis, √3 in length).
 struct MoverRounds {
@@ -477,11 +487,8 @@ TEST_CASE("grid: partial updates of the movers keep every contact, each pair onc
   // Every 150th sphere jumps 0.3 of the smallest radius per round (beyond its share of the
   // skin), the others jitter by 0.01 of it: the trips are the movers', and update_movers
   // replaces their pairs until the others' drift calls for a full build.
-  std::vector<double> r;
-  std::mt19937_64 rng(65);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int k = 0; k < 1500; ++k) r.push_back(k % 5 == 0 ? 0.4 : 0.1 * (1.0 + u(rng)));
-  std::sort(r.begin(), r.end());
+  const std::vector<double> r = two_sizes(1500, 5, 0.4, 65);
+  std::mt19937_64 rng(165);
   const double scale = scale_for(r, 0.55);
   SphereState s = random_state(r, scale, 66);
   std::vector<GridLevel> levels = make_levels(s.radius);
@@ -515,11 +522,7 @@ TEST_CASE("grid: partial updates give the same list, entry for entry, on 1, 2 an
   // the smallest radius per round, the rest jitter. Each thread count runs the same rounds; the
   // offsets and the neighbours must agree to the entry after every round (the updates' chunks
   // are joined in order, the movers collected per thread in index order).
-  std::vector<double> r;
-  std::mt19937_64 rng(91);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int k = 0; k < 5000; ++k) r.push_back(k % 7 == 0 ? 0.3 : 0.1 * (1.0 + u(rng)));
-  std::sort(r.begin(), r.end());
+  const std::vector<double> r = two_sizes(5000, 7, 0.3, 91);
   const double scale = scale_for(r, 0.5);
   const SphereState start = random_state(r, scale, 92);
   using Snapshot = std::pair<std::vector<std::size_t>, std::vector<std::int32_t>>;
