@@ -277,18 +277,14 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
     allowance[p] = mover_share_ * scale_ref_ * smallest;
   }
   mover_.assign(n, 0);
-  // Each thread its static range: its movers ascending, joined in thread order (the same list
-  // as one thread's), and its levels' largest displacement of the others.
-  std::vector<std::vector<std::int32_t>> found(static_cast<std::size_t>(threads));
+  // Each thread its static range: its movers ascending (joined in thread order), and its
+  // levels' largest displacement of the others, kept apart from the other threads' (shared
+  // slots would share a cache line).
   std::vector<double> rest_of(static_cast<std::size_t>(threads) * nl, 0.0);
   const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data();
   const float *xr = x_ref_.data(), *yr = y_ref_.data(), *zr = z_ref_.data();
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const IndexRange r = static_range(n, t, threads);
-    std::vector<std::int32_t>& mine = found[static_cast<std::size_t>(t)];
-    std::vector<double> mine_rest(nl, 0.0);  // this thread's own: the shared slots would share a cache line
+  std::vector<std::int32_t> movers = joined_by_range<std::int32_t>(n, threads, [&](int t, IndexRange r, std::vector<std::int32_t>& mine) {
+    std::vector<double> mine_rest(nl, 0.0);
     for (std::size_t i = r.begin; i < r.end; ++i) {
       const auto p = static_cast<std::size_t>(level_of_[i]);
       const double d = std::sqrt(displacement2_sphere(i, px, py, pz, xr, yr, zr)) + ref_error;
@@ -300,13 +296,9 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
       }
     }
     std::copy(mine_rest.begin(), mine_rest.end(), rest_of.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(t) * nl));
-  }
-  std::vector<std::int32_t> movers;
-  for (int t = 0; t < threads; ++t) {
-    const auto& mine = found[static_cast<std::size_t>(t)];
-    movers.insert(movers.end(), mine.begin(), mine.end());
+  });
+  for (int t = 0; t < threads; ++t)
     for (std::size_t p = 0; p < nl; ++p) rest[p] = std::max(rest[p], rest_of[static_cast<std::size_t>(t) * nl + p]);
-  }
   return movers;
 }
 
@@ -314,14 +306,10 @@ std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(
                                                                                 const std::vector<std::int32_t>& movers, int threads) const {
   const std::size_t nl = levels.size();
   bin_levels(s, levels, threads);
-  // Each thread searches a static range of the movers; the ranges' pairs joined in thread
-  // order are one thread's, in the order found.
-  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> part(static_cast<std::size_t>(threads));
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const IndexRange r = static_range(movers.size(), t, threads);
-    auto& mine = part[static_cast<std::size_t>(t)];
+  // Each thread searches a static range of the movers; joined in thread order, the pairs are
+  // one thread's, in the order found.
+  using Pair = std::pair<std::int32_t, std::int32_t>;
+  std::vector<Pair> added = joined_by_range<Pair>(movers.size(), threads, [&](int, IndexRange r, std::vector<Pair>& mine) {
     std::vector<std::int32_t> found;
     for (std::size_t k = r.begin; k < r.end; ++k) {
       const std::int32_t m = movers[k];
@@ -333,9 +321,7 @@ std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(
       for (const std::int32_t j : found)
         if (j != m && !(mover_[static_cast<std::size_t>(j)] && j < m)) mine.emplace_back(std::min(m, j), std::max(m, j));
     }
-  }
-  std::vector<std::pair<std::int32_t, std::int32_t>> added;
-  for (const auto& mine : part) added.insert(added.end(), mine.begin(), mine.end());
+  });
   std::stable_sort(added.begin(), added.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   return added;
 }

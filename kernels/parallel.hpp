@@ -39,4 +39,20 @@ inline std::vector<std::size_t> weighted_splits(const std::vector<std::size_t>& 
   return split;
 }
 
+// Runs body(t, range, out) on each thread t over its static range of [0, n), each thread into
+// its own vector, and joins the vectors in thread order: a body that appends in index order
+// gives one thread's result on any thread count.
+template <class T, class Body>
+std::vector<T> joined_by_range(std::size_t n, int threads, Body body) {
+  std::vector<std::vector<T>> part(static_cast<std::size_t>(threads));
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    body(t, static_range(n, t, threads), part[static_cast<std::size_t>(t)]);
+  }
+  std::vector<T> out;
+  for (const std::vector<T>& p : part) out.insert(out.end(), p.begin(), p.end());
+  return out;
+}
+
 }  // namespace resos::kernels
