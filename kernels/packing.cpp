@@ -8,6 +8,10 @@
 
 #include "kernels/protocol.hpp"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace resos::kernels {
 
 namespace {
@@ -23,6 +27,15 @@ void verify(Packing& out, std::span<const double> diameters, const PackingOption
   const double dmax_over_l = *std::max_element(diameters.begin(), diameters.end()) / out.box_length;
   if (dmax_over_l > 0.25)
     out.warnings.push_back("d_max/L = " + format_number(dmax_over_l) + " > 0.25: finite-size effects on the density are likely");
+}
+
+// The engine's and the check's arrays are freed, but glibc keeps most of them in its heaps (its
+// mmap threshold rises to the largest block freed, up to 32 MB): hand the free pages back, so
+// that the next packing (an estimate's next fraction) does not stack its peak on this one's.
+void return_freed_memory() {
+#if defined(__GLIBC__)
+  malloc_trim(0);
+#endif
 }
 
 }  // namespace
@@ -55,12 +68,16 @@ void apply_accuracy(PackingOptions& options, Accuracy accuracy) {
 
 Packing pack(std::span<const double> diameters, const PackingOptions& options) {
   const auto t0 = Clock::now();
-  JammingProtocol run(diameters, options);  // validate and prepare (docs/engine.md, "Protocol")
-  run.quench();                             // 1.
-  run.grow();                               // 2.
-  run.refine();                             // 3.
-  Packing out = run.release();              // 4.
+  Packing out;
+  {
+    JammingProtocol run(diameters, options);  // validate and prepare (docs/engine.md, "Protocol")
+    run.quench();                             // 1.
+    run.grow();                               // 2.
+    run.refine();                             // 3.
+    out = run.release();                      // 4.
+  }
   verify(out, diameters, options);
+  return_freed_memory();
   out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return out;
 }

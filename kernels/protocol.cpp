@@ -310,21 +310,11 @@ RelaxResult JammingProtocol::trial(long budget) {
   return r;
 }
 
-// Step 4: back to the caller's order and unit (L = 1/scale); the engine's arrays are released
-// before the independent check allocates its own (peak memory per sphere).
+// Step 4: back to the caller's order and unit (L = 1/scale). The engine is released before the
+// output's arrays are allocated, and before the independent check allocates its own: a
+// packing's peak memory is the engine's (≤ 300 bytes per sphere at 10^6).
 Packing JammingProtocol::release() {
-  const SphereState& s = engine_->state();
-  const std::size_t n = s.size();
   Packing out;
-  const double scale = box_->scale_for(phi_valid_);
-  out.box_length = 1.0 / scale;
-  out.x.resize(n); out.y.resize(n); out.z.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const auto i = static_cast<std::size_t>(s.id[k]);
-    out.x[i] = best_x_[k] / scale;
-    out.y[i] = best_y_[k] / scale;
-    out.z[i] = best_z_[k] / scale;
-  }
   out.packing_density = phi_valid_;
   out.upper_bound = phi_jammed_;
   out.reached_target = reached_target_;
@@ -332,17 +322,29 @@ Packing JammingProtocol::release() {
   out.annealed = anneal_;
   out.polydispersity = polydispersity_;
   out.steps = steps_;
-  out.neighbour_rebuilds = engine_->list().builds();
-  out.neighbour_updates = engine_->list().updates();
-  out.pairs_per_sphere = static_cast<double>(engine_->list().pairs()) / static_cast<double>(n);
+  const NeighbourList& list = engine_->list();
+  out.neighbour_rebuilds = list.builds();
+  out.neighbour_updates = list.updates();
+  out.pairs_per_sphere = static_cast<double>(list.pairs()) / static_cast<double>(engine_->state().size());
   out.grid_levels = static_cast<int>(engine_->levels().size());
   out.threads = threads_;
   out.device = plan_.label;
   out.device_note = plan_.note;
   out.num_devices = plan_.num_devices;
   out.ran_on_initial_device = plan_.initial_device;
+  const std::vector<std::int32_t> id = std::move(engine_->state().id);
   fire_.reset();
   engine_.reset();
+  const std::size_t n = id.size();
+  const double scale = box_->scale_for(phi_valid_);
+  out.box_length = 1.0 / scale;
+  out.x.resize(n); out.y.resize(n); out.z.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(id[k]);
+    out.x[i] = best_x_[k] / scale;
+    out.y[i] = best_y_[k] / scale;
+    out.z[i] = best_z_[k] / scale;
+  }
   std::vector<double>().swap(best_x_);
   std::vector<double>().swap(best_y_);
   std::vector<double>().swap(best_z_);

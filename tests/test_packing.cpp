@@ -1,9 +1,11 @@
 // The jamming protocol (kernels/packing.hpp): properties of finished packings checked by brute
 // force, reproducibility, early stop, bad samples, and numerical stress cases (docs/engine.md; data/validation/README.md).
 #include <doctest/doctest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <numeric>
 #include <random>
@@ -92,6 +94,20 @@ std::string message_of(const std::vector<double>& d, const PackingOptions& opt) 
   }
   return "(no SampleError)";
 }
+
+// Resident memory of this process in bytes (/proc/self/statm: pages in all, resident, …).
+double resident_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  double pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
+}
+
+#if defined(RESOS_SANITIZE_BUILD)
+constexpr bool sanitize_build = true;  // the sanitizers' allocator keeps freed memory on purpose
+#else
+constexpr bool sanitize_build = false;
+#endif
 
 }  // namespace
 
@@ -280,6 +296,22 @@ TEST_CASE("packing: partial list updates give a valid, reproducible packing of a
   CHECK(full.neighbour_updates == 0);
   CHECK(a.neighbour_rebuilds < full.neighbour_rebuilds);
   CHECK(a.packing_density == doctest::Approx(full.packing_density).epsilon(0.01));
+}
+
+// An estimate packs its fractions one after the other: the engine's arrays must go back to the
+// system when a packing ends, or the next fraction's peak stacks on this one's (bench/README.md,
+// "Peak memory of an estimate"). Kept afterwards: the output's three coordinates, 24 B a sphere.
+TEST_CASE("packing: a finished packing hands the engine's memory back to the system" * doctest::skip(sanitize_build)) {
+  const PackingOptions opt = fast_options(5);
+  (void)pack(std::vector<double>(2000, 1.0), opt);  // the runtime's one-off allocations
+  const std::vector<double> d(40000, 1.0);
+  const double before = resident_bytes();
+  const Packing p = pack(d, opt);
+  const double kept = resident_bytes() - before;
+  REQUIRE(p.x.size() == d.size());
+  const double output = 24.0 * static_cast<double>(d.size());
+  MESSAGE("resident after the packing: +" << kept / 1e6 << " MB, the output " << output / 1e6 << " MB");
+  CHECK(kept < output + 2e6);  // the engine alone holds ~10 MB (≈ 250 B a sphere)
 }
 
 TEST_CASE("packing: early stop at a target density") {
