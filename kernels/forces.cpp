@@ -103,7 +103,7 @@ void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double sc
 
 ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, int threads) {
   const std::size_t n = s.size();
-  size_buffers(n, threads);
+  size_buffers(list, n, threads);
   part_.resize(static_cast<std::size_t>(threads));
   double clock[4] = {0, 0, 0, 0};  // thread 0's phase boundaries, when timed
   const bool timed = times_ != nullptr;
@@ -146,14 +146,27 @@ void ForceField::copy_spheres(const SphereState& s, int t, int threads) {
   for (std::size_t i = r.begin; i < r.end; ++i) sphere_[i] = {s.x[i], s.y[i], s.z[i], s.radius[i]};
 }
 
-void ForceField::size_buffers(std::size_t n, int threads) {
+void ForceField::size_buffers(const NeighbourList& list, std::size_t n, int threads) {
   if (f_.size() != n) f_.assign(n, ForceRecord{});
   use_records_ = n <= record_limit_;
   if (use_records_) sphere_.resize(n);
   else std::vector<SphereRecord>().swap(sphere_);
-  buffer_.resize(static_cast<std::size_t>(threads));
-  for (int t = 1; t < threads; ++t)
-    if (buffer_[static_cast<std::size_t>(t)].size() != n) buffer_[static_cast<std::size_t>(t)].assign(n, ForceRecord{});
+  const auto nt = static_cast<std::size_t>(threads);
+  if (buffer_.size() != nt) {
+    buffer_.assign(nt, {});
+    buffer_begin_.assign(nt, 0);
+  }
+  // Thread t's buffer spans its first to its last touched block. Between evaluations every
+  // buffer is all zeros (the reduction clears what was written), so moving its span keeps it so.
+  const std::size_t bs = NeighbourList::force_block, nb = list.blocks();
+  for (std::size_t t = 1; t < nt; ++t) {
+    const std::uint8_t* mine = list.touched(static_cast<int>(t));
+    std::size_t first = 0, last = nb;
+    while (first < nb && !mine[first]) ++first;
+    while (last > first && !mine[last - 1]) --last;
+    buffer_begin_[t] = std::min(n, first * bs);
+    buffer_[t].resize(std::min(n, last * bs) - buffer_begin_[t]);
+  }
 }
 
 ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list, int t) {
@@ -163,7 +176,9 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const double inv_rc3 = inverse_cube(s.contact_radius);
   const RecordLoad records{sphere_.data()};
   const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
+  // Thread t's records of sphere i: g[i − begin] (its buffer holds spheres begin … from there).
   ForceRecord* g = t == 0 ? f_.data() : buffer_[u].data();
+  const std::size_t begin = t == 0 ? 0 : buffer_begin_[u];
   ForceSums sums;
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
@@ -182,8 +197,8 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
     const double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
     const std::size_t m = b.m;
     for (std::size_t k = 0; k < m; ++k) {
-      ForceRecord& a = g[bi[k]];
-      ForceRecord& c = g[bj[k]];
+      ForceRecord& a = g[static_cast<std::size_t>(bi[k]) - begin];
+      ForceRecord& c = g[static_cast<std::size_t>(bj[k]) - begin];
       a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];
       c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
@@ -214,20 +229,20 @@ void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
 
 namespace {
 
-// out[i] ← out[i] + buf[i] (or buf[i] where out holds nothing yet), buf[i] ← 0, i in [i0, i1).
-inline void add_and_clear(ForceRecord* out, ForceRecord* buf, std::size_t i0, std::size_t i1, bool first) {
+// out[i] ← out[i] + buf[i] (or buf[i] where out holds nothing yet), buf[i] ← 0, i in [0, m).
+inline void add_and_clear(ForceRecord* out, ForceRecord* buf, std::size_t m, bool first) {
   if (first) {
-    std::copy(buf + i0, buf + i1, out + i0);
+    std::copy(buf, buf + m, out);
   } else {
 #pragma omp simd
-    for (std::size_t i = i0; i < i1; ++i) {
+    for (std::size_t i = 0; i < m; ++i) {
       out[i].fx += buf[i].fx;
       out[i].fy += buf[i].fy;
       out[i].fz += buf[i].fz;
       out[i].km += buf[i].km;
     }
   }
-  std::fill(buf + i0, buf + i1, ForceRecord{});
+  std::fill(buf, buf + m, ForceRecord{});
 }
 
 }  // namespace
@@ -243,7 +258,8 @@ void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
     bool written = list.touched(0)[b] != 0;
     for (int u = 1; u < threads; ++u) {
       if (!list.touched(u)[b]) continue;
-      add_and_clear(f_.data(), buffer_[static_cast<std::size_t>(u)].data(), i0, i1, !written);
+      const auto v = static_cast<std::size_t>(u);
+      add_and_clear(f_.data() + i0, buffer_[v].data() + (i0 - buffer_begin_[v]), i1 - i0, !written);
       written = true;
     }
     if (!written) {  // no pair reaches these spheres

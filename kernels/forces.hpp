@@ -112,9 +112,16 @@ class ForceField {
   void set_record_limit(std::size_t n) { record_limit_ = n; }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
+  // Spheres held by the other threads' buffers together (32 B each), as sized at the last evaluation.
+  std::size_t buffered_spheres() const {
+    std::size_t total = 0;
+    for (const auto& b : buffer_) total += b.size();
+    return total;
+  }
 
  private:
-  void size_buffers(std::size_t n, int threads);
+  // The output, the records and each thread's buffer sized for this list (its touched blocks).
+  void size_buffers(const NeighbourList& list, std::size_t n, int threads);
   // Thread t's share of the spheres copied into sphere_.
   void copy_spheres(const SphereState& s, int t, int threads);
   // Thread t's pairs into its buffer (thread 0: the output); its sums.
@@ -132,7 +139,10 @@ class ForceField {
   std::vector<SphereRecord> sphere_;  // the centres and radii, copied at each evaluation (use_records_)
   std::size_t record_limit_ = default_record_limit;
   bool use_records_ = false;
-  std::vector<std::vector<ForceRecord>> buffer_;  // per-thread buffers (thread 0 writes f_ directly)
+  // Per-thread buffers (thread 0 writes f_ directly): thread t's holds the spheres from
+  // buffer_begin_[t] on, its first touched block, to the end of its last (32 B a sphere each).
+  std::vector<std::vector<ForceRecord>> buffer_;
+  std::vector<std::size_t> buffer_begin_;
   std::vector<ForceSums> part_;  // per-thread sums of one evaluation
   ForcePhaseTimes* times_ = nullptr;
 };
