@@ -377,32 +377,42 @@ TEST_CASE("forces: a force field reused across lists and states gives a fresh on
 }
 
 TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, with the same forces") {
-  // 80 000 equal spheres in the engine's spatial order (20 blocks of NeighbourList::force_block):
-  // a thread's neighbours lie near its own spheres, so its buffer holds about its share.
+  // 80 000 spheres in the engine's spatial order (20 blocks of NeighbourList::force_block). Equal
+  // spheres: a thread's neighbours lie near its own spheres, so its buffer holds about its
+  // share. Size ratio 10: the largest spheres, at the end, are every thread's neighbours, so
+  // buffer t runs from its first sphere to the end, (T − 1)/2·n in all.
   const std::size_t n = 80000;
-  SphereState s = random_state_at(std::vector<double>(n, 1.0), 0.6, 151);
-  std::vector<GridLevel> levels = make_levels(s.radius);
-  spatial_order(s, levels, s.scale, 0.2);
-  ForceField one;
-  NeighbourList list1(0.2);
-  list1.build(s, levels, 1);
-  one.compute(s, list1, 1);
-  CHECK(one.buffered_spheres() == 0);
-  for (const auto& [threads, most] : std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.3}}) {
-    NeighbourList list(0.2);
-    list.build(s, levels, threads);
-    ForceField f;
-    f.compute(s, list, threads);
-    MESSAGE(threads << " threads: the buffers hold " << f.buffered_spheres() << " spheres (" << threads - 1 << " × " << n << " untrimmed)");
-    CHECK(f.buffered_spheres() <= most * static_cast<double>(n));
-    const std::vector<double> fx = f.fx(), fx1 = one.fx();
-    double worst = 0, scale = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      worst = std::max(worst, std::abs(fx[i] - fx1[i]));
-      scale = std::max(scale, std::abs(fx1[i]));
+  std::mt19937_64 rng(150);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> broad(n);
+  for (double& r : broad) r = std::pow(10.0, -u(rng));
+  for (const bool equal : {true, false}) {
+    CAPTURE(equal);
+    SphereState s = random_state_at(equal ? std::vector<double>(n, 1.0) : broad, 0.6, 151);
+    std::vector<GridLevel> levels = make_levels(s.radius);
+    spatial_order(s, levels, s.scale, 0.2);
+    ForceField one;
+    NeighbourList list1(0.2);
+    list1.build(s, levels, 1);
+    one.compute(s, list1, 1);
+    CHECK(one.buffered_spheres() == 0);
+    const auto limits = equal ? std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.3}} : std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.5}};
+    for (const auto& [threads, most] : limits) {
+      NeighbourList list(0.2);
+      list.build(s, levels, threads);
+      ForceField f;
+      f.compute(s, list, threads);
+      MESSAGE(threads << " threads: the buffers hold " << f.buffered_spheres() << " spheres (" << threads - 1 << " × " << n << " untrimmed)");
+      CHECK(f.buffered_spheres() <= most * static_cast<double>(n));
+      const std::vector<double> fx = f.fx(), fx1 = one.fx();
+      double worst = 0, scale = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        worst = std::max(worst, std::abs(fx[i] - fx1[i]));
+        scale = std::max(scale, std::abs(fx1[i]));
+      }
+      CHECK(scale > 0);
+      CHECK(worst <= 1e-12 * scale);
     }
-    CHECK(scale > 0);
-    CHECK(worst <= 1e-12 * scale);
   }
 }
 
