@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <ctime>
 
 #include "kernels/parallel.hpp"
@@ -176,9 +177,14 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const double inv_rc3 = inverse_cube(s.contact_radius);
   const RecordLoad records{sphere_.data()};
   const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
-  // Thread t's records of sphere i: g[i − begin] (its buffer holds spheres begin … from there).
-  ForceRecord* g = t == 0 ? f_.data() : buffer_[u].data();
-  const std::size_t begin = t == 0 ? 0 : buffer_begin_[u];
+  // Sphere i's record is g[i]: thread t's buffer holds the spheres from buffer_begin_[t] on, so
+  // g lies that many records before it (formed as an integer: as a pointer it would point
+  // outside the buffer). An index shifted at each pair instead cost 1.5 % at 2·10^5 spheres.
+  ForceRecord* g = f_.data();
+  if (t > 0) {
+    const auto at = reinterpret_cast<std::uintptr_t>(buffer_[u].data()) - buffer_begin_[u] * sizeof(ForceRecord);
+    g = reinterpret_cast<ForceRecord*>(at);
+  }
   ForceSums sums;
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
@@ -197,8 +203,8 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
     const double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
     const std::size_t m = b.m;
     for (std::size_t k = 0; k < m; ++k) {
-      ForceRecord& a = g[static_cast<std::size_t>(bi[k]) - begin];
-      ForceRecord& c = g[static_cast<std::size_t>(bj[k]) - begin];
+      ForceRecord& a = g[bi[k]];
+      ForceRecord& c = g[bj[k]];
       a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];
       c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
