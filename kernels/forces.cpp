@@ -166,7 +166,11 @@ void ForceField::size_buffers(const NeighbourList& list, std::size_t n, int thre
     while (first < nb && !mine[first]) ++first;
     while (last > first && !mine[last - 1]) --last;
     buffer_begin_[t] = std::min(n, first * bs);
-    buffer_[t].resize(std::min(n, last * bs) - buffer_begin_[t]);
+    const std::size_t span = std::min(n, last * bs) - buffer_begin_[t];
+    // Growing, a fresh buffer of zeros: a resize would copy the old one's zeros into it and
+    // hold both at once (at 10^6 spheres, during the quench, that was the packing's peak).
+    if (span > buffer_[t].capacity()) std::vector<ForceRecord>().swap(buffer_[t]);
+    buffer_[t].resize(span);
   }
 }
 
