@@ -40,11 +40,7 @@ constexpr bool fma_build = true;
 #else
 constexpr bool fma_build = false;
 #endif
-#if defined(RESOS_SANITIZE_BUILD)
-constexpr bool sanitize_build = true;
-#else
-constexpr bool sanitize_build = false;
-#endif
+using resos_test::sanitize_build;
 
 // 64-bit FNV-1a over the bytes of the centres, x then y then z.
 std::uint64_t position_hash(const kernels::Packing& p) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "kernels/packing.hpp"
+#include "test_support.hpp"
 
 using namespace resos::kernels;
 
@@ -102,12 +103,6 @@ double resident_bytes() {
   statm >> pages >> resident;
   return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
 }
-
-#if defined(RESOS_SANITIZE_BUILD)
-constexpr bool sanitize_build = true;  // the sanitizers' allocator keeps freed memory on purpose
-#else
-constexpr bool sanitize_build = false;
-#endif
 
 }  // namespace
 
@@ -301,7 +296,7 @@ TEST_CASE("packing: partial list updates give a valid, reproducible packing of a
 // An estimate packs its fractions one after the other: the engine's arrays must go back to the
 // system when a packing ends, or the next fraction's peak stacks on this one's (bench/README.md,
 // "Peak memory of an estimate"). Kept afterwards: the output's three coordinates, 24 B a sphere.
-TEST_CASE("packing: a finished packing hands the engine's memory back to the system" * doctest::skip(sanitize_build)) {
+TEST_CASE("packing: a finished packing hands the engine's memory back to the system" * doctest::skip(resos_test::sanitize_build)) {
   const PackingOptions opt = fast_options(5);
   (void)pack(std::vector<double>(2000, 1.0), opt);  // the runtime's one-off allocations
   const std::vector<double> d(40000, 1.0);

@@ -13,6 +13,14 @@
 
 namespace resos_test {
 
+// The ASan+UBSan build (RESOS_SANITIZE): its bits differ and its allocator keeps freed memory
+// on purpose, so tests of golden bits and of resident memory skip there.
+#if defined(RESOS_SANITIZE_BUILD)
+constexpr bool sanitize_build = true;
+#else
+constexpr bool sanitize_build = false;
+#endif
+
 // A fresh folder under the system temp dir, unique per process and instance, removed with its
 // contents at the end of the test.
 struct TempDir {
