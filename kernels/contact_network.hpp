@@ -23,8 +23,9 @@ struct ContactNetwork {
   }
 };
 
-// Contacts are the list's pairs with r < R_i + R_j at the current scale.
-ContactNetwork contact_network(const SphereState& s, const NeighbourList& list);
+// Contacts are the list's pairs with r < R_i + R_j at the current scale. On `threads` threads,
+// the same counts on any number.
+ContactNetwork contact_network(const SphereState& s, const NeighbourList& list, int threads = 1);
 
 // Displaces every overlapping sphere with at most 3 contacts by a random vector of up to
 // 2·R_i·√δ_i per axis (at most R_i/2): breaks the symmetry of an unstable force balance so the

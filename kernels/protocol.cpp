@@ -177,7 +177,7 @@ double GrowthController::next_density(const ForceSums& sums, long at) {
 void GrowthController::after_run(SplitMix& rng) {
   if (!check_network_) return;
   check_network_ = false;
-  if (contact_network(engine_.state(), engine_.list()).rigid()) {
+  if (contact_network(engine_.state(), engine_.list(), engine_.threads()).rigid()) {
     phase_ = Phase::settle;
   } else {
     kick_overlapping(engine_.state(), engine_.list(), rng);
@@ -298,7 +298,7 @@ RelaxResult JammingProtocol::trial(long budget) {
   steps_ += r.steps;
   // Held only by force chains in unstable balance (not a rigid backbone): kick, relax again.
   for (int kick = 0; kick < o_.max_kicks && r.outcome != RelaxOutcome::valid && steps_ + budget < o_.max_steps; ++kick) {
-    if (contact_network(engine_->state(), engine_->list()).rigid()) break;
+    if (contact_network(engine_->state(), engine_->list(), engine_->threads()).rigid()) break;
     const double energy_before = r.sums.energy;
     kick_overlapping(engine_->state(), engine_->list(), rng_);
     // A freed saddle relaxes within a few hundred steps: a quarter of the trial's budget.

@@ -8,8 +8,10 @@
 
 #include "kernels/contact_network.hpp"
 #include "kernels/neighbour_list.hpp"
+#include "test_states.hpp"
 
 using namespace resos::kernels;
+using resos_test::random_state_at;
 
 namespace {
 
@@ -117,5 +119,50 @@ TEST_CASE("contact network: the kick moves overlapping spheres with at most 3 co
     CHECK(std::isfinite(column.s.x[i]));
     CHECK(column.s.x[i] >= 0.0);
     CHECK(column.s.x[i] < 1.0);
+  }
+}
+
+TEST_CASE("contact network: the same counts on 1 to 4 threads as a brute-force peeling of all pairs") {
+  // 4000 random spheres of two sizes (ratio 3) at φ 0.35: a few contacts each, so that the
+  // peeling removes spheres in several sweeps and leaves a backbone. The reference finds the
+  // contacts among all pairs and removes spheres with fewer than 4 one sweep at a time.
+  const std::size_t n = 4000;
+  std::vector<double> radius(n);
+  for (std::size_t i = 0; i < n; ++i) radius[i] = i < 3 * n / 4 ? 1.0 : 3.0;
+  Listed w(random_state_at(radius, 0.35, 41));
+  const SphereState& s = w.s;
+  std::vector<std::vector<std::size_t>> touching(n);
+  std::size_t contacts = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const double dx = min_image(s.x[i] - s.x[j]), dy = min_image(s.y[i] - s.y[j]), dz = min_image(s.z[i] - s.z[j]);
+      const double sigma = s.scale * (s.radius[i] + s.radius[j]);
+      if (dx * dx + dy * dy + dz * dz >= sigma * sigma) continue;
+      touching[i].push_back(j);
+      touching[j].push_back(i);
+      ++contacts;
+    }
+  std::vector<char> in(n, 1);
+  std::size_t spheres = n, kept = contacts, sweeps = 0;
+  for (bool removed = true; removed; ++sweeps) {
+    std::vector<int> z(n, 0);
+    kept = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (const std::size_t j : touching[i])
+        if (in[i] && in[j]) ++z[i], kept += j > i;
+    removed = false;
+    for (std::size_t i = 0; i < n; ++i)
+      if (in[i] && z[i] < 4) in[i] = 0, removed = true, --spheres;
+  }
+  MESSAGE(contacts << " contacts; " << sweeps << " sweeps leave " << spheres << " spheres with " << kept << " contacts");
+  REQUIRE(sweeps >= 3);
+  REQUIRE(spheres > 0);
+  REQUIRE(spheres < n / 2);
+  for (const int threads : {1, 2, 3, 4}) {
+    CAPTURE(threads);
+    const ContactNetwork net = contact_network(w.s, w.list, threads);
+    CHECK(net.contacts == contacts);
+    CHECK(net.backbone_spheres == spheres);
+    CHECK(net.backbone_contacts == kept);
   }
 }
