@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <numeric>
 
@@ -139,7 +140,10 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
   // after the lower ranges' ones in each cell, which is one thread's order.
   // The cell is computed twice (count, then place): cheaper in memory than keeping it.
   const int parts = threads > 1 && ncell <= count && count >= kParallelBin ? threads : 1;
-  std::vector<std::int32_t> slot(static_cast<std::size_t>(parts) * ncell, 0);  // per range: its count, then its next slot, per cell
+  // Per range of spheres, per cell: its count, then its next slot. Zeroed by the range's thread
+  // (a vector's zeroing would be serial: 8 MB at 10^6 spheres, at every binning).
+  const std::unique_ptr<std::int32_t[]> slot(new std::int32_t[static_cast<std::size_t>(parts) * ncell]);
+  std::vector<std::int32_t> cell_total(static_cast<std::size_t>(parts), 0);     // per range of cells: its members
   const auto cell = [&](std::size_t i) {
     return static_cast<std::size_t>((cell_of(s.x[i], n) * n + cell_of(s.y[i], n)) * n + cell_of(s.z[i], n));
   };
@@ -147,22 +151,30 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
   {
     const int t = omp_get_thread_num();
     const IndexRange r = static_range(count, t, parts);
-    std::int32_t* mine = slot.data() + static_cast<std::size_t>(t) * ncell;
+    std::int32_t* mine = slot.get() + static_cast<std::size_t>(t) * ncell;
+    std::fill(mine, mine + ncell, 0);
     for (std::size_t k = r.begin; k < r.end; ++k) ++mine[cell(level.begin + k)];
+    // The cells' offsets, a scan on all threads: each sums its static range of cells, then
+    // writes their offsets from the sum of the lower ranges' totals (integers: any order).
+    const IndexRange cells = static_range(ncell, t, parts);
+    std::int32_t total = 0;
 #pragma omp barrier
-#pragma omp single
-    {
-      std::int32_t at = 0;
-      for (std::size_t c = 0; c < ncell; ++c) {
-        level.cell_start[c] = at;
-        for (std::size_t u = 0; u < static_cast<std::size_t>(parts); ++u) {
-          const std::int32_t in_range = slot[u * ncell + c];
-          slot[u * ncell + c] = at;
-          at += in_range;
-        }
+    for (std::size_t c = cells.begin; c < cells.end; ++c)
+      for (std::size_t u = 0; u < static_cast<std::size_t>(parts); ++u) total += slot[u * ncell + c];
+    cell_total[static_cast<std::size_t>(t)] = total;
+#pragma omp barrier
+    std::int32_t at = 0;
+    for (int u = 0; u < t; ++u) at += cell_total[static_cast<std::size_t>(u)];
+    for (std::size_t c = cells.begin; c < cells.end; ++c) {
+      level.cell_start[c] = at;
+      for (std::size_t u = 0; u < static_cast<std::size_t>(parts); ++u) {
+        const std::int32_t in_range = slot[u * ncell + c];
+        slot[u * ncell + c] = at;
+        at += in_range;
       }
-      level.cell_start[ncell] = at;
     }
+    if (t == parts - 1) level.cell_start[ncell] = at;
+#pragma omp barrier
     for (std::size_t k = r.begin; k < r.end; ++k) {
       const std::size_t i = level.begin + k;
       level.members[static_cast<std::size_t>(mine[cell(i)]++)] = static_cast<std::int32_t>(i);
@@ -201,14 +213,10 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   adapt_skins(levels, s.scale);
   bin_levels(s, levels, threads);
   choose_search_sides(levels, s.scale);
-  // Level of each sphere index (levels are contiguous ranges).
-  level_of_.resize(n);
-  for (std::size_t q = 0; q < nl; ++q)
-    for (std::size_t i = levels[q].begin; i < levels[q].end; ++i) level_of_[i] = static_cast<int>(q);
-
+  mark_levels(levels, n, threads);
   collect_partners(s, levels, threads);
-  // Counts go straight into offset_[i + 1], summed to offsets below (no scratch array).
-  offset_.assign(n + 1, 0);
+  // Counts go straight into offset_[i + 1] (every row's), summed to offsets below (no scratch array).
+  offset_.resize(n + 1);
   const std::size_t chunks = fill_chunks(n, threads, local_, [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
     for (std::size_t i = first; i < last; ++i) {
       const std::size_t before = out.size();
@@ -220,17 +228,40 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   split_ = weighted_splits(offset_, threads);
   mark_touched_blocks(threads);
 
-  x_ref_.assign(s.x.begin(), s.x.end());
-  y_ref_.assign(s.y.begin(), s.y.end());
-  z_ref_.assign(s.z.begin(), s.z.end());
+  keep_references(s, threads);
   scale_ref_ = s.scale;
   slack_.assign(nl, 0.0);
   ++builds_;
 }
 
+void NeighbourList::mark_levels(const std::vector<GridLevel>& levels, std::size_t n, int threads) {
+  level_of_.resize(n);
+#pragma omp parallel num_threads(threads)
+  {
+    const IndexRange r = static_range(n, omp_get_thread_num(), threads);
+    for (std::size_t q = 0; q < levels.size(); ++q) {
+      const std::size_t b = std::max(r.begin, levels[q].begin), e = std::min(r.end, levels[q].end);
+      for (std::size_t i = b; i < e; ++i) level_of_[i] = static_cast<int>(q);
+    }
+  }
+}
+
+void NeighbourList::keep_references(const SphereState& s, int threads) {
+  const std::size_t n = s.size();
+  x_ref_.resize(n);
+  y_ref_.resize(n);
+  z_ref_.resize(n);
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (std::size_t i = 0; i < n; ++i) {
+    x_ref_[i] = static_cast<float>(s.x[i]);
+    y_ref_[i] = static_cast<float>(s.y[i]);
+    z_ref_[i] = static_cast<float>(s.z[i]);
+  }
+}
+
 void NeighbourList::join_chunks(std::size_t chunks, int threads) {
   const std::size_t n = offset_.size() - 1;
-  for (std::size_t i = 0; i < n; ++i) offset_[i + 1] += offset_[i];
+  counts_to_offsets(offset_, threads);
   neighbour_.resize(offset_[n]);
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (std::size_t chunk = 0; chunk < chunks; ++chunk)
@@ -276,7 +307,7 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
     for (std::size_t q = 0; q < nl; ++q) smallest = std::min(smallest, pair_skin(p, q, nl));
     allowance[p] = mover_share_ * scale_ref_ * smallest;
   }
-  mover_.assign(n, 0);
+  mover_.resize(n);
   // Each thread its static range: its movers ascending (joined in thread order), and its
   // levels' largest displacement of the others, kept apart from the other threads' (shared
   // slots would share a cache line).
@@ -288,8 +319,8 @@ std::vector<std::int32_t> NeighbourList::select_movers(const SphereState& s, con
     for (std::size_t i = r.begin; i < r.end; ++i) {
       const auto p = static_cast<std::size_t>(level_of_[i]);
       const double d = std::sqrt(displacement2_sphere(i, px, py, pz, xr, yr, zr)) + ref_error;
-      if (d > allowance[p]) {
-        mover_[i] = 1;
+      mover_[i] = d > allowance[p];
+      if (mover_[i]) {
         mine.push_back(static_cast<std::int32_t>(i));
       } else {
         mine_rest[p] = std::max(mine_rest[p], d);

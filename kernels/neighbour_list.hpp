@@ -126,6 +126,9 @@ class NeighbourList {
   double pair_skin(std::size_t p, std::size_t q, std::size_t nl) const { return skin_[std::min(p, q) * nl + std::max(p, q)]; }
   // Every level binned at the current positions, cells sized for its widest skin.
   void bin_levels(const SphereState& s, std::vector<GridLevel>& levels, int threads) const;
+  // level_of_ for the n spheres, and the reference positions at the build, on all threads.
+  void mark_levels(const std::vector<GridLevel>& levels, std::size_t n, int threads);
+  void keep_references(const SphereState& s, int threads);
   // touched_ from the split and the neighbours (after both are built).
   void mark_touched_blocks(int threads);
   // For each pair of levels p < q, whether its pairs are found from level q's spheres
