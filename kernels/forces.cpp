@@ -114,8 +114,15 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
     if (timed && t == 0) clock[0] = thread_cpu_seconds();
     copy_spheres(s, t, threads);
     // Buffers start at zero: thread 0's is the output, the others were zeroed by the reduction.
-    clear_output(list, t, threads);
+    // Without the records nothing is shared before the pairs: thread 0 zeroes its own output
+    // while the others start on their pairs, with no barrier between.
+    if (use_records_) {
+      clear_output(list, t, threads);
 #pragma omp barrier
+    } else if (t == 0) {
+      if (threads == 1) zero_output(0, n);
+      else zero_written_blocks(list, 0, list.blocks());
+    }
     if (timed && t == 0) clock[1] = thread_cpu_seconds();
     part_[static_cast<std::size_t>(t)] = accumulate(s, list, t);
     if (timed && t == 0) clock[2] = thread_cpu_seconds();
@@ -223,18 +230,19 @@ void ForceField::zero_output(std::size_t i0, std::size_t i1) {
 // With one thread the whole output; with more, each thread its share of the blocks thread 0
 // writes (the reduction sets the others).
 void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
-  const std::size_t n = f_.size(), bs = NeighbourList::force_block;
   if (threads == 1) {
-    zero_output(0, n);
+    zero_output(0, f_.size());
     return;
   }
-  const std::uint8_t* mine = list.touched(0);
   const IndexRange r = static_range(list.blocks(), t, threads);
-  for (std::size_t b = r.begin; b < r.end; ++b) {
-    if (!mine[b]) continue;
-    const std::size_t i0 = b * bs, i1 = std::min(n, i0 + bs);
-    zero_output(i0, i1);
-  }
+  zero_written_blocks(list, r.begin, r.end);
+}
+
+void ForceField::zero_written_blocks(const NeighbourList& list, std::size_t first, std::size_t last) {
+  const std::size_t n = f_.size(), bs = NeighbourList::force_block;
+  const std::uint8_t* mine = list.touched(0);
+  for (std::size_t b = first; b < last; ++b)
+    if (mine[b]) zero_output(b * bs, std::min(n, (b + 1) * bs));
 }
 
 namespace {

@@ -129,6 +129,8 @@ class ForceField {
   // Thread t's share of zeroing the output before the pairs.
   void clear_output(const NeighbourList& list, int t, int threads);
   void zero_output(std::size_t i0, std::size_t i1);  // the records [i0, i1)
+  // The output's blocks [first, last) that thread 0 writes, zeroed.
+  void zero_written_blocks(const NeighbourList& list, std::size_t first, std::size_t last);
   // Thread t's share of the blocks: every other thread's buffer added into the output, in
   // thread order (only the blocks each can have written: NeighbourList::touched).
   void reduce_buffers(const NeighbourList& list, int t, int threads);
