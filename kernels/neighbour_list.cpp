@@ -141,7 +141,7 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
   // The cell is computed twice (count, then place): cheaper in memory than keeping it.
   const int parts = threads > 1 && ncell <= count && count >= kParallelBin ? threads : 1;
   // Per range of spheres, per cell: its count, then its next slot. Zeroed by the range's thread
-  // (a vector's zeroing would be serial: 8 MB at 10^6 spheres, at every binning).
+  // (a vector would zero it on one thread: 6 MB for 10^6 equal spheres, at every binning).
   const std::unique_ptr<std::int32_t[]> slot(new std::int32_t[static_cast<std::size_t>(parts) * ncell]);
   std::vector<std::int32_t> cell_total(static_cast<std::size_t>(parts), 0);     // per range of cells: its members
   const auto cell = [&](std::size_t i) {
