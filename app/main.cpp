@@ -9,6 +9,10 @@
 
 #include "app/commands.hpp"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace resos::app {
 
 int set_thread_count(int threads) {
@@ -27,6 +31,13 @@ const char* default_mixture_path() { return RESOS_DEFAULT_MIXTURE; }
 }  // namespace resos::app
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__)
+  // One malloc arena for all threads: blocks allocated on OpenMP's threads (the list build's
+  // chunk lists) otherwise sit in per-thread arenas whose free space the main thread cannot
+  // reuse. Fuller3's estimate at 10^6 peaked at 303–329 MB over five runs of the same bits,
+  // 298 MB in a run with one arena (bench/README.md, session 23).
+  mallopt(M_ARENA_MAX, 1);
+#endif
   CLI::App app{"resos: packing density of particle mixtures from their size distribution\n"
                "(RESOS hierarchical estimate over random close packings of hard spheres)"};
   app.require_subcommand(1);
