@@ -34,8 +34,8 @@ int main(int argc, char** argv) {
 #if defined(__GLIBC__)
   // One malloc arena for all threads: blocks allocated on OpenMP's threads (the list build's
   // chunk lists) otherwise sit in per-thread arenas whose free space the main thread cannot
-  // reuse. Fuller3's estimate at 10^6 peaked at 303–329 MB over five runs of the same bits,
-  // 298 MB in a run with one arena (bench/README.md, session 23).
+  // reuse. Fuller3's estimate at 2·10^5 peaks 0.9 MB lower; at 10^6 two runs gave 298 and
+  // 314 MB, against 303–329 MB in five runs with an arena per thread (bench/README.md, session 23).
   mallopt(M_ARENA_MAX, 1);
 #endif
   CLI::App app{"resos: packing density of particle mixtures from their size distribution\n"
