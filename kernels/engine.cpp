@@ -19,8 +19,9 @@ void Engine::place(SplitMix& rng) {
 }
 
 void Engine::reorder() {
-  spatial_order(s_, levels_, s_.scale, list_.skin_factor());
+  // The list goes first, so that the reordering's copies reuse its memory.
   list_.invalidate();
+  spatial_order(s_, levels_, s_.scale, list_.skin_factor());
   visit([&](auto& b) { b.state_to_device(s_); });
 }
 

@@ -8,6 +8,7 @@
 #include <memory>
 #include <numbers>
 #include <numeric>
+#include <thread>
 
 #include "kernels/parallel.hpp"
 
@@ -45,6 +46,9 @@ constexpr double kMaxMovers = 0.01;
 constexpr std::size_t kParallelBin = 1 << 15;
 // Spheres per chunk of the list build's dynamic schedule.
 constexpr std::size_t kBuildChunk = 512;
+// A chunk this far past the first one not yet written waits to start while that one is still
+// being filled (its thread preempted): at most this many finished chunks wait in their buffers.
+constexpr std::size_t kChunksAhead = 16;
 // Cost of visiting one z-run of cells in a level search, in candidates tested: one state at
 // size ratio 1000 built in the same 28 ms from either side, 2.2 M candidates and 0.75 M runs
 // against 1.0 M and 0.91 M, gives about 26 ns per run against 3.8 ns per candidate.
@@ -104,7 +108,7 @@ void scan_members(const LevelSearch& q, std::int32_t first, std::int32_t last, s
 // one shorter), handed out dynamically (small spheres search every larger level, large ones
 // few: equal sphere counts per thread would leave one waiting), each chunk into its own list; a
 // list that the caller joins in chunk order is the same whichever thread did which chunk.
-// Lists keep their capacity from build to build. Returns the number of chunks.
+// Returns the number of chunks.
 template <class Fill>
 std::size_t fill_chunks(std::size_t n, int threads, std::vector<std::vector<std::int32_t>>& lists, Fill fill) {
   const std::size_t chunks = (n + kBuildChunk - 1) / kBuildChunk;
@@ -119,6 +123,123 @@ std::size_t fill_chunks(std::size_t n, int threads, std::vector<std::vector<std:
     lists[chunk] = std::move(out);
   }
   return chunks;
+}
+
+// Each vector swapped with an empty one: clear() would keep its memory.
+template <class... V>
+void free_storage(V&... v) {
+  ((V().swap(v)), ...);
+}
+
+// The chunks of rows written into the list in chunk order as they finish (the rows' counts in
+// offset[i + 1] turned into offsets on the way): a chunk finished before an earlier one waits
+// in its buffer, the others go straight in, so the pairs are held about once. Joining every
+// chunk's list at the end held them twice: at 10^6 spheres in an overlapping quench, 43 MB of
+// chunks beside a 61 MB list (bench/README.md, "One list at a build"). Every call holds one
+// lock (fill_in_order's critical section).
+class ChunkAppender {
+ public:
+  // A build: the list is written afresh (nothing reads its old entries), with room for the
+  // expected entries (the last build's and a tenth).
+  ChunkAppender(std::vector<std::size_t>& offset, std::vector<std::int32_t>& list, std::size_t expected)
+      : offset_(offset), list_(list), expected_(expected) {
+    start(0);
+  }
+  // A splice: the list is rewritten in place while the fills read its old rows, so a chunk is
+  // written only once every chunk whose old entries it would cover has been read (old_start[c]:
+  // chunk c's first old entry). `room` bounds the new length.
+  ChunkAppender(std::vector<std::size_t>& offset, std::vector<std::int32_t>& list, const std::vector<std::size_t>& old_start,
+                std::size_t room)
+      : offset_(offset), list_(list), old_start_(&old_start) {
+    start(room);
+  }
+  std::size_t chunks() const { return waiting_.size(); }
+  std::size_t rows() const { return offset_.size() - 1; }
+  std::size_t written() const { return cursor_; }
+  // A buffer for chunk c into `out` (a spare one of a written chunk, or a new one) and true;
+  // false while c must wait (kChunksAhead past the first chunk not written, still being filled).
+  bool take(std::size_t c, std::vector<std::int32_t>& out) {
+    if (c > next_ + kChunksAhead && !done_[next_]) return false;
+    if (!spare_.empty()) {
+      out = std::move(spare_.back());
+      spare_.pop_back();
+    }
+    return true;
+  }
+  // Chunk c's pairs are in `pairs` and its rows' counts in offset: written with every finished
+  // chunk after it that may now follow on.
+  void finish(std::size_t c, std::vector<std::int32_t>&& pairs) {
+    waiting_[c] = std::move(pairs);
+    done_[c] = 1;
+    for (; next_ < chunks() && done_[next_] && old_entries_read(next_); ++next_) write(next_);
+  }
+
+ private:
+  void start(std::size_t room) {
+    waiting_.resize((rows() + kBuildChunk - 1) / kBuildChunk);
+    done_.assign(waiting_.size(), 0);
+    offset_[0] = 0;
+    if (old_start_ == nullptr) list_.clear();  // its capacity is kept: lists change little between builds
+    else list_.resize(std::max(list_.size(), room));
+  }
+  // In place: the old entries that chunk c's rows would cover are all read.
+  bool old_entries_read(std::size_t c) const {
+    if (old_start_ == nullptr) return true;
+    const std::size_t end = cursor_ + waiting_[c].size();
+    for (std::size_t m = c + 1; m < chunks() && (*old_start_)[m] < end; ++m)
+      if (!done_[m]) return false;
+    return true;
+  }
+  void write(std::size_t c) {
+    const std::size_t first = c * kBuildChunk, last = std::min(rows(), first + kBuildChunk);
+    for (std::size_t i = first; i < last; ++i) offset_[i + 1] += offset_[i];
+    std::vector<std::int32_t>& b = waiting_[c];
+    if (old_start_ == nullptr) {
+      make_room(cursor_ + b.size(), last);
+      list_.insert(list_.end(), b.begin(), b.end());
+    } else {
+      std::copy(b.begin(), b.end(), list_.begin() + static_cast<std::ptrdiff_t>(cursor_));
+    }
+    cursor_ += b.size();
+    b.clear();
+    spare_.push_back(std::move(b));
+  }
+  // A build short of room: the expected length, else this build's so far scaled to all rows
+  // with a quarter to spare (reserved pages never written cost no memory).
+  void make_room(std::size_t need, std::size_t rows_done) {
+    if (need <= list_.capacity()) return;
+    const double scaled = 1.25 * static_cast<double>(need) * static_cast<double>(rows()) / static_cast<double>(rows_done);
+    list_.reserve(std::max({need, expected_ > list_.capacity() ? expected_ : 0, static_cast<std::size_t>(scaled)}));
+  }
+
+  std::vector<std::size_t>& offset_;
+  std::vector<std::int32_t>& list_;
+  std::size_t expected_ = 0;
+  const std::vector<std::size_t>* old_start_ = nullptr;  // a splice's old chunk starts; null for a build
+  std::vector<std::vector<std::int32_t>> waiting_, spare_;
+  std::vector<char> done_;
+  std::size_t next_ = 0, cursor_ = 0;
+};
+
+// Runs fill(first, last, out) for every chunk of kBuildChunk spheres on a dynamic schedule
+// (as fill_chunks does), each chunk written into the list in order as it finishes. A thread
+// kChunksAhead past a chunk still being filled yields until it is in.
+template <class Fill>
+void fill_in_order(int threads, ChunkAppender& appender, Fill fill) {
+  const std::size_t chunks = appender.chunks(), n = appender.rows();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
+    std::vector<std::int32_t> out;
+    bool taken = false;
+    while (!taken) {
+#pragma omp critical(resos_list_append)
+      taken = appender.take(chunk, out);
+      if (!taken) std::this_thread::yield();
+    }
+    fill(chunk * kBuildChunk, std::min(n, (chunk + 1) * kBuildChunk), out);
+#pragma omp critical(resos_list_append)
+    appender.finish(chunk, std::move(out));
+  }
 }
 
 }  // namespace
@@ -207,6 +328,11 @@ void spatial_order(SphereState& s, const std::vector<GridLevel>& levels, double 
 }
 
 
+void NeighbourList::invalidate() {
+  free_storage(offset_, neighbour_, split_, touched_, x_ref_, y_ref_, z_ref_, level_of_, found_, partner_start_, partner_,
+               mover_);
+}
+
 void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, int threads) {
   const std::size_t n = s.size();
   const std::size_t nl = levels.size();
@@ -217,14 +343,15 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   collect_partners(s, levels, threads);
   // Counts go straight into offset_[i + 1] (every row's), summed to offsets below (no scratch array).
   offset_.resize(n + 1);
-  const std::size_t chunks = fill_chunks(n, threads, local_, [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
+  ChunkAppender appender(offset_, neighbour_, expected_entries_);
+  fill_in_order(threads, appender, [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
     for (std::size_t i = first; i < last; ++i) {
       const std::size_t before = out.size();
       find_pairs(s, levels, i, out);
       offset_[i + 1] = out.size() - before;
     }
   });
-  join_chunks(chunks, threads);
+  expected_entries_ = neighbour_.size() + neighbour_.size() / 10;
   split_ = weighted_splits(offset_, threads);
   mark_touched_blocks(threads);
 
@@ -257,15 +384,6 @@ void NeighbourList::keep_references(const SphereState& s, int threads) {
     y_ref_[i] = static_cast<float>(s.y[i]);
     z_ref_[i] = static_cast<float>(s.z[i]);
   }
-}
-
-void NeighbourList::join_chunks(std::size_t chunks, int threads) {
-  const std::size_t n = offset_.size() - 1;
-  counts_to_offsets(offset_, threads);
-  neighbour_.resize(offset_[n]);
-#pragma omp parallel for schedule(static) num_threads(threads)
-  for (std::size_t chunk = 0; chunk < chunks; ++chunk)
-    std::copy(local_[chunk].begin(), local_[chunk].end(), neighbour_.begin() + static_cast<std::ptrdiff_t>(offset_[chunk * kBuildChunk]));
 }
 
 bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& levels, int threads) {
@@ -359,13 +477,18 @@ std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(
 
 void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added, int threads) {
   const std::size_t n = offset_.size() - 1;
-  // Each chunk of rows written afresh into its list (the build's, idle between builds), then
-  // joined as a build joins them: a row keeps its pairs without a mover, then takes its added
+  // Each chunk of rows rewritten into a buffer, then written back into the list in place, in
+  // chunk order (ChunkAppender): a row keeps its pairs without a mover, then takes its added
   // pairs (ascending by row, in the order found). A chunk reads and rewrites only its own
   // offsets offset_[first + 1 .. last]; its first row's old start is read before any is written.
   std::vector<std::size_t> chunk_start((n + kBuildChunk - 1) / kBuildChunk);
   for (std::size_t c = 0; c < chunk_start.size(); ++c) chunk_start[c] = offset_[c * kBuildChunk];
-  const std::int32_t* nb = neighbour_.data();
+  // The new rows hold at most the old pairs and the added ones; a list that outgrows its room
+  // takes a tenth to spare for the next splices.
+  const std::size_t room = offset_[n] + added.size();
+  if (room > neighbour_.capacity()) neighbour_.reserve(room + room / 10);
+  ChunkAppender appender(offset_, neighbour_, chunk_start, room);
+  const std::int32_t* nb = neighbour_.data();  // read by the fills, written behind them
   const auto fill = [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
     const auto row_of = [](const auto& pair, std::int32_t row) { return pair.first < row; };
     auto a = std::lower_bound(added.begin(), added.end(), static_cast<std::int32_t>(first), row_of);
@@ -389,7 +512,8 @@ void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::i
     }
     out.resize(w);
   };
-  join_chunks(fill_chunks(n, threads, local_, fill), threads);
+  fill_in_order(threads, appender, fill);
+  neighbour_.resize(appender.written());
 }
 
 void NeighbourList::bin_levels(const SphereState& s, std::vector<GridLevel>& levels, int threads) const {
@@ -542,6 +666,7 @@ void NeighbourList::collect_partners(const SphereState& s, const std::vector<Gri
     }
   for (std::size_t j = n; j > 0; --j) partner_start_[j] = partner_start_[j - 1];  // back to starts
   partner_start_[0] = 0;
+  free_storage(found_);  // its memory serves the list's chunks next
 }
 
 void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,

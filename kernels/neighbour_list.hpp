@@ -91,8 +91,10 @@ class NeighbourList {
   // |x − float(x)| ≤ 2^-25 per coordinate in [0, 1): √3·2^-25 < 2^-24 for a displacement.
   static constexpr double ref_error = 0x1p-24;
   bool built_for(std::size_t n) const { return offset_.size() == n + 1; }
-  // Forces a rebuild at the next use (after the spheres were reordered).
-  void invalidate() { offset_.clear(); }
+  // Forces a rebuild at the next use (after the spheres were reordered) and frees the list and
+  // the build's scratch: the reordering's copies then reuse that memory instead of adding to
+  // it (at a reorder the list is the largest thing held after the state).
+  void invalidate();
 
   std::size_t count(std::size_t i) const { return offset_[i + 1] - offset_[i]; }
   std::size_t begin(std::size_t i) const { return offset_[i]; }
@@ -146,16 +148,13 @@ class NeighbourList {
                     std::vector<std::int32_t>& out) const;
   // Partial updates, each on all threads where it reads every sphere or row: the movers (flags
   // in mover_) and each level's largest displacement of the others; the movers' pairs (lower
-  // index first) in the order found; the rows rewritten chunk by chunk into local_, the
-  // movers' old pairs taken out and these put in after each row's kept ones, then joined.
+  // index first) in the order found; the rows rewritten chunk by chunk, the movers' old pairs
+  // taken out and these put in after each row's kept ones, and written back in place.
   std::vector<std::int32_t> select_movers(const SphereState& s, const std::vector<GridLevel>& levels,
                                           std::vector<double>& rest, int threads);
   std::vector<std::pair<std::int32_t, std::int32_t>> search_movers(const SphereState& s, std::vector<GridLevel>& levels,
                                                                    const std::vector<std::int32_t>& movers, int threads) const;
   void splice_rows(const std::vector<std::pair<std::int32_t, std::int32_t>>& added, int threads);
-  // The chunks' lists (local_) joined into the list: row counts in offset_[i + 1] summed to
-  // offsets, each chunk copied to its rows' place.
-  void join_chunks(std::size_t chunks, int threads);
 
   double kappa_;
   std::vector<std::size_t> offset_;
@@ -165,7 +164,10 @@ class NeighbourList {
   std::vector<float> x_ref_, y_ref_, z_ref_;
   double scale_ref_ = 0;
   std::vector<int> level_of_;                       // scratch of build()
-  std::vector<std::vector<std::int32_t>> local_, found_;  // per-chunk lists of build()
+  // The larger spheres' searches per chunk, freed once turned into partners. A build or a
+  // splice writes its chunks into the list directly (ChunkAppender in the .cpp).
+  std::vector<std::vector<std::int32_t>> found_;
+  std::size_t expected_entries_ = 0;  // the last build's entries and a tenth: the next one's room
   std::vector<std::int32_t> partner_start_, partner_;     // larger partners of each sphere
   std::vector<double> skin_;            // skin of level pair (p, q), p ≤ q, caller's radius units
   std::vector<std::uint8_t> from_larger_;  // level pair (p, q), p < q: found from q's side

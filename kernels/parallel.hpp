@@ -39,31 +39,6 @@ inline std::vector<std::size_t> weighted_splits(const std::vector<std::size_t>& 
   return split;
 }
 
-// Row counts in offset[i + 1] turned into offsets, offset[i] = Σ_{k<i} count_k, on all threads:
-// each sums its static range, then writes the range's offsets from the lower ranges' totals.
-// Integers, so the same on any thread count; short arrays stay on one thread.
-inline void counts_to_offsets(std::vector<std::size_t>& offset, int threads) {
-  const std::size_t n = offset.size() - 1;
-  offset[0] = 0;
-  if (threads == 1 || n < (std::size_t{1} << 16)) {
-    for (std::size_t i = 0; i < n; ++i) offset[i + 1] += offset[i];
-    return;
-  }
-  std::vector<std::size_t> total(static_cast<std::size_t>(threads), 0);
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const IndexRange r = static_range(n, t, threads);
-    std::size_t sum = 0;
-    for (std::size_t i = r.begin; i < r.end; ++i) sum += offset[i + 1];
-    total[static_cast<std::size_t>(t)] = sum;
-#pragma omp barrier
-    std::size_t at = 0;
-    for (int u = 0; u < t; ++u) at += total[static_cast<std::size_t>(u)];
-    for (std::size_t i = r.begin; i < r.end; ++i) offset[i + 1] = at += offset[i + 1];
-  }
-}
-
 // Runs body(t, range, out) on each thread t over its static range of [0, n), each thread into
 // its own vector, and joins the vectors in thread order: a body that appends in index order
 // gives one thread's result on any thread count.

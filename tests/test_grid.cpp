@@ -2,17 +2,21 @@
 // over all pairs, across levels, periodic images and thread counts; and the independent
 // overlap check (max_relative_overlap) against brute force.
 #include <doctest/doctest.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <random>
 #include <set>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "test_states.hpp"
+#include "test_support.hpp"
 #include "kernels/neighbour_list.hpp"
 #include "kernels/packing.hpp"
 #include "kernels/sphere_state.hpp"
@@ -688,4 +692,68 @@ TEST_CASE("grid: the independent overlap check agrees with brute force") {
     CHECK(v <= 0);
     CHECK(v == doctest::Approx(-1.0 / 9.0).epsilon(1e-9));  // nearest neighbours 1 apart: (0.9 − 1)/0.9
   }
+}
+
+namespace {
+
+// The process's peak resident memory (VmHWM, bytes) since the last reset_peak_resident().
+double peak_resident_bytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmHWM:", 0) == 0) return 1024.0 * std::stod(line.substr(6));
+  return 0;
+}
+
+// Frees the allocator's unused pages, then sets the peak to the current resident memory
+// (Linux: "5" written to /proc/self/clear_refs). False where the kernel does not allow it.
+bool reset_peak_resident() {
+  malloc_trim(0);
+  std::ofstream clear("/proc/self/clear_refs");
+  clear << "5";
+  clear.close();
+  return !clear.fail();
+}
+
+}  // namespace
+
+// A build appends each chunk of rows to the list as it finishes, instead of holding every
+// chunk's list until a join copies them all: the pairs are in memory about once at the build's
+// peak, not twice (bench/README.md, "One list at a build"). The build's other arrays are
+// counted in full: offsets 8 B, levels 4 B, reference positions 12 B and cell members 4 B a
+// sphere. A partial update then rewrites the list in place, adding no second copy.
+TEST_CASE("grid: a build's and a partial update's peak memory hold the pairs once" * doctest::skip(resos_test::sanitize_build)) {
+  const std::size_t n = 200000;
+  const std::vector<double> r(n, 1.0);
+  SphereState s = random_state_at(r, 0.6, 81);
+  std::vector<GridLevel> levels = make_levels(s.radius);
+  spatial_order(s, levels, s.scale, 0.4);  // the engine's order: rows of about equal length
+  NeighbourList list(0.4);
+  if (!reset_peak_resident()) {
+    MESSAGE("/proc/self/clear_refs not writable: the peak is not measured");
+    return;
+  }
+  const double before = peak_resident_bytes();
+  list.build(s, levels, 2);
+  const double peak = peak_resident_bytes() - before;
+  const double pairs = 4.0 * static_cast<double>(list.pairs());
+  const double cells = std::pow(static_cast<double>(levels[0].cells), 3);
+  const double others = 28.0 * static_cast<double>(n) + 4.0 * cells;
+  MESSAGE("build's peak +" << peak / 1e6 << " MB: pairs " << pairs / 1e6 << " MB, other arrays " << others / 1e6 << " MB");
+  CHECK(list.pairs() > 6 * n);  // the skin of 0.4 gives about 6.6 pairs a sphere
+  CHECK(peak < others + 1.25 * pairs + 1e6);  // joined from chunk lists: +17.9 MB
+
+  // Every 300th sphere jumps about half a radius (movers: 0.33 %, allowance 0.2 radii), the
+  // others stay: the update's own arrays (mover flags, the grids' counts, the new pairs) are
+  // small beside the pairs.
+  list.set_mover_share(0.25);
+  std::mt19937_64 kick(82);
+  const MoverRounds jump{300, 7, 0.6, 0.0, s.scale * levels[0].r_min};
+  jump.move(s, kick);
+  REQUIRE(reset_peak_resident());
+  const double before_update = peak_resident_bytes();
+  REQUIRE(list.update_movers(s, levels, 2));
+  const double update_peak = peak_resident_bytes() - before_update;
+  MESSAGE("partial update's peak +" << update_peak / 1e6 << " MB");
+  CHECK(update_peak < 0.25 * pairs + 1e6);  // through per-chunk lists: the pairs once more
 }
