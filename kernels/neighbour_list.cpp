@@ -179,8 +179,13 @@ class ChunkAppender {
     waiting_.resize((rows() + kBuildChunk - 1) / kBuildChunk);
     done_.assign(waiting_.size(), 0);
     offset_[0] = 0;
-    if (old_start_ == nullptr) list_.clear();  // its capacity is kept: lists change little between builds
-    else list_.resize(std::max(list_.size(), room));
+    if (old_start_ == nullptr) {
+      list_.clear();  // its capacity is kept: lists change little between builds
+      return;
+    }
+    // A splice's list that outgrows its capacity takes a tenth to spare for the next splices.
+    if (room > list_.capacity()) list_.reserve(room + room / 10);
+    list_.resize(room);
   }
   // In place: the old entries that chunk c's rows would cover are all read.
   bool old_entries_read(std::size_t c) const {
@@ -483,11 +488,8 @@ void NeighbourList::splice_rows(const std::vector<std::pair<std::int32_t, std::i
   // offsets offset_[first + 1 .. last]; its first row's old start is read before any is written.
   std::vector<std::size_t> chunk_start((n + kBuildChunk - 1) / kBuildChunk);
   for (std::size_t c = 0; c < chunk_start.size(); ++c) chunk_start[c] = offset_[c * kBuildChunk];
-  // The new rows hold at most the old pairs and the added ones; a list that outgrows its room
-  // takes a tenth to spare for the next splices.
-  const std::size_t room = offset_[n] + added.size();
-  if (room > neighbour_.capacity()) neighbour_.reserve(room + room / 10);
-  ChunkAppender appender(offset_, neighbour_, chunk_start, room);
+  // The new rows hold at most the old pairs and the added ones.
+  ChunkAppender appender(offset_, neighbour_, chunk_start, offset_[n] + added.size());
   const std::int32_t* nb = neighbour_.data();  // read by the fills, written behind them
   const auto fill = [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
     const auto row_of = [](const auto& pair, std::int32_t row) { return pair.first < row; };
