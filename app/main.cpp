@@ -33,9 +33,8 @@ const char* default_mixture_path() { return RESOS_DEFAULT_MIXTURE; }
 int main(int argc, char** argv) {
 #if defined(__GLIBC__)
   // One malloc arena for all threads: blocks allocated on OpenMP's threads (the list build's
-  // chunk lists) otherwise sit in per-thread arenas whose free space the main thread cannot
-  // reuse. Fuller3's estimate at 2·10^5 peaks 0.9 MB lower; at 10^6 two runs gave 298 and
-  // 314 MB, against 303–329 MB in five runs with an arena per thread (bench/README.md, session 23).
+  // chunk buffers) otherwise sit in per-thread arenas whose free space the main thread cannot
+  // reuse. Fuller3's estimate at 2·10^5 peaked 0.9 MB lower with it (bench/README.md, session 23).
   mallopt(M_ARENA_MAX, 1);
 #endif
   CLI::App app{"resos: packing density of particle mixtures from their size distribution\n"
