@@ -258,6 +258,10 @@ int main(int argc, char** argv) {
   const Options o = parse(argc, argv);
   double phi = 0;
   SphereState s = jammed_state(o, phi);
+  // The breakdown's engine takes the spheres with their radii ascending, as the packing does:
+  // kept before the spatial order below mixes each level's radii.
+  SphereState by_radius;
+  if (o.breakdown > 0) by_radius = s;
   std::vector<GridLevel> levels = make_levels(s.radius);
   NeighbourList list(0.2);
   // The engine's order (spatial_order): the packing returns the spheres in input order, whose
@@ -279,5 +283,5 @@ int main(int argc, char** argv) {
               o.n, o.threads, o.ratio, phi, pairs, pairs / static_cast<double>(o.n), 1e3 * secs, pairs / secs,
               pairs / secs / o.threads, 1e3 * build_s, sink / o.repeat);
   std::fflush(stdout);
-  if (o.breakdown > 0) print_breakdown(o, s);
+  if (o.breakdown > 0) print_breakdown(o, by_radius);
 }

@@ -450,3 +450,12 @@ TEST_CASE("forces: the pair law reads the sphere records or the state's arrays w
     }
   }
 }
+
+TEST_CASE("forces: an engine refuses spheres whose radii are not in ascending order") {
+  // Its grid levels are ranges of ascending radii: a level's r_min and r_max would be wrong.
+  const SphereState sorted = random_state_at({0.01, 0.01, 0.02, 0.02, 0.05, 0.1}, 0.3, 161);  // ascending
+  CHECK_NOTHROW(Engine(sorted, 1, DevicePlan{}));
+  SphereState s = sorted;
+  std::swap(s.radius[3], s.radius[4]);  // 0.05 before 0.02: two levels' radii mixed
+  CHECK_THROWS_WITH_AS(Engine(s, 1, DevicePlan{}), doctest::Contains("ascending"), std::invalid_argument);
+}
