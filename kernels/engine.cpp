@@ -1,27 +1,14 @@
 #include "kernels/engine.hpp"
 
 #include <algorithm>
-#include <stdexcept>
 #include <utility>
 
 #include "kernels/initial_placement.hpp"
 
 namespace resos::kernels {
 
-namespace {
-
-// The grid levels are ranges of the radii in ascending order (make_levels): anything else
-// would give levels whose r_min and r_max are wrong, hence wrong cells and skins.
-SphereState& radii_ascending(SphereState& s) {
-  if (!std::is_sorted(s.radius.begin(), s.radius.end()))
-    throw std::invalid_argument("packing engine: the spheres' radii must be in ascending order");
-  return s;
-}
-
-}  // namespace
-
 Engine::Engine(SphereState state, int threads, const DevicePlan& plan, double skin_factor)
-    : threads_(threads), s_(std::move(radii_ascending(state))), levels_(make_levels(s_.radius)), list_(skin_factor),
+    : threads_(threads), s_(std::move(state)), levels_(make_levels(s_.radius)), list_(skin_factor),
       level_disp_(levels_.size(), 0.0), backend_(std::in_place_type<CpuBackend>, threads) {
   if (plan.device_kernels) backend_.emplace<DeviceBackend>(s_, plan, threads);
 }

@@ -21,9 +21,10 @@ class Engine {
   decltype(auto) visit(F&& f) { return std::visit(std::forward<F>(f), backend_); }
 
  public:
-  // `state`: the caller's radii sorted ascending (grid levels are contiguous ranges; radii
-  // out of order throw std::invalid_argument), with ids and scale set. The plan picks the backend (plan_device); the arrays are mapped to the
-  // device for the engine's lifetime.
+  // `state`: the caller's radii sorted ascending (grid levels are contiguous ranges;
+  // make_levels throws std::invalid_argument otherwise), with ids and scale set. The plan
+  // picks the backend (plan_device); the arrays are mapped to the device for the engine's
+  // lifetime.
   Engine(SphereState state, int threads, const DevicePlan& plan, double skin_factor = 0.2);
   Engine(const Engine&) = delete;
   Engine& operator=(const Engine&) = delete;

@@ -8,6 +8,7 @@
 #include <memory>
 #include <numbers>
 #include <numeric>
+#include <stdexcept>
 #include <thread>
 
 #include "kernels/parallel.hpp"
@@ -15,6 +16,10 @@
 namespace resos::kernels {
 
 std::vector<GridLevel> make_levels(const std::vector<double>& sorted_radius) {
+  // A level is a range of ascending radii: out of order, its r_min and r_max (hence its cells
+  // and skins) would be wrong.
+  if (!std::is_sorted(sorted_radius.begin(), sorted_radius.end()))
+    throw std::invalid_argument("packing engine: the spheres' radii must be in ascending order");
   std::vector<GridLevel> levels;
   if (sorted_radius.empty()) return levels;
   const double r_top = sorted_radius.back();

@@ -64,7 +64,8 @@ void bin_level(const SphereState& s, GridLevel& level, double scale, double max_
 // locality of the pair loops) and permutes all arrays; levels stay contiguous index ranges.
 void spatial_order(SphereState& s, const std::vector<GridLevel>& levels, double scale, double kappa);
 
-// Levels for radii already sorted ascending into factor-2 bands (empty bands dropped).
+// Levels for radii already sorted ascending into factor-2 bands (empty bands dropped); radii
+// out of order throw std::invalid_argument.
 std::vector<GridLevel> make_levels(const std::vector<double>& sorted_radius);
 
 class NeighbourList {
