@@ -145,8 +145,20 @@ struct GrowthTimes {
   double step_ms = 0, step_cpu_ms = 0, build_ms = 0;  // wall; CPU / threads
   long builds = 0;
   std::size_t pairs = 0, contacts = 0;
+  std::size_t reduced = 0;  // spheres of the buffers' blocks the reduction reads (reduced_spheres)
   KernelTimes kernels;
 };
+
+// Spheres the force reduction reads: each thread's buffer blocks, past its own spheres, that
+// its pairs reach (ForceField::reduce_buffers).
+std::size_t reduced_spheres(const NeighbourList& list, std::size_t n, int threads) {
+  const std::size_t bs = NeighbourList::force_block;
+  std::size_t total = 0;
+  for (int t = 0; t + 1 < threads; ++t)
+    for (std::size_t b = list.split()[static_cast<std::size_t>(t) + 1] / bs; b < list.blocks(); ++b)
+      if (list.touched(t)[b]) total += std::min(n, (b + 1) * bs) - b * bs;
+  return total;
+}
 
 GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
   double volume = 0;
@@ -177,6 +189,7 @@ GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
   g.build_ms = 1e3 * cpu_since(b0) / threads;
   g.pairs = list.pairs();
   g.contacts = contacts(e.state(), list);
+  g.reduced = reduced_spheres(list, e.state().size(), threads);
   g.kernels = time_kernels(e.state(), levels, list, threads, repeat);
   return g;
 }
@@ -188,13 +201,14 @@ struct StepBytes {
   double step() const { return force() + power + move; }
 };
 
-StepBytes step_bytes(std::size_t n, std::size_t pairs, int threads) {
+StepBytes step_bytes(std::size_t n, std::size_t pairs, std::size_t reduced) {
   const double N = static_cast<double>(n) * 1e-6, P = static_cast<double>(pairs) * 1e-6;
+  const double R = static_cast<double>(reduced) * 1e-6;
   StepBytes b;
   b.zero = 4 * 8 * N;                      // fx, fy, fz, km written
   b.pairs = 8 * N + 4 * P + 4 * 8 * N      // offsets, neighbours, x, y, z, radius read
             + 2 * 4 * 8 * N;               // the four sums read and written once per sphere
-  b.reduce = (threads - 1) * 4 * 4 * 8 * N;  // per extra thread: buffer and output read, both written
+  b.reduce = 4 * 4 * 8 * R;                // the buffers' reached blocks and the output read, both written
   b.power = 7 * 8 * N;                     // f, km, v read
   b.move = (4 + 6) * 8 * N + 3 * 4 * N     // f, km, x, v, reference positions read
            + 6 * 8 * N;                    // x, v written
@@ -204,7 +218,7 @@ StepBytes step_bytes(std::size_t n, std::size_t pairs, int threads) {
 void print_breakdown(const Options& o, const SphereState& s) {
   const GrowthTimes g = time_growth(s, o.threads, o.breakdown, o.repeat);
   const KernelTimes& k = g.kernels;
-  const StepBytes b = step_bytes(s.size(), g.pairs, o.threads);
+  const StepBytes b = step_bytes(s.size(), g.pairs, g.reduced);
   const double calls = static_cast<double>(std::max<long>(k.force.calls, 1));
   const double build_per_step = g.build_ms * static_cast<double>(g.builds) / static_cast<double>(o.breakdown);
   const double parts_ms = k.force_ms + k.power_ms + k.move_ms;

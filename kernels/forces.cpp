@@ -113,15 +113,12 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
     const int t = omp_get_thread_num();
     if (timed && t == 0) clock[0] = thread_cpu_seconds();
     copy_spheres(s, t, threads);
-    // Buffers start at zero: thread 0's is the output, the others were zeroed by the reduction.
-    // Without the records nothing is shared before the pairs: thread 0 zeroes its own output
-    // while the others start on their pairs, with no barrier between.
+    // Each thread zeroes its own spheres of the output, which no other thread writes (their
+    // buffers were zeroed by the last reduction); only the records' copy is shared before the pairs.
+    const IndexRange own{list.split()[static_cast<std::size_t>(t)], list.split()[static_cast<std::size_t>(t) + 1]};
+    zero_output(own.begin, own.end);
     if (use_records_) {
-      clear_output(list, t, threads);
 #pragma omp barrier
-    } else if (t == 0) {
-      if (threads == 1) zero_output(0, n);
-      else zero_written_blocks(list, 0, list.blocks());
     }
     if (timed && t == 0) clock[1] = thread_cpu_seconds();
     part_[static_cast<std::size_t>(t)] = accumulate(s, list, t);
@@ -164,13 +161,14 @@ void ForceField::size_buffers(const NeighbourList& list, std::size_t n, int thre
     buffer_.assign(nt, {});
     buffer_begin_.assign(nt, 0);
   }
-  // Thread t's buffer spans its first to its last touched block. Between evaluations every
+  // Thread t's buffer holds the spheres past its own, from the block where they start to the
+  // last block its pairs reach; the last thread's pairs reach none. Between evaluations every
   // buffer is all zeros (the reduction clears what was written), so moving its span keeps it so.
   const std::size_t bs = NeighbourList::force_block, nb = list.blocks();
-  for (std::size_t t = 1; t < nt; ++t) {
+  for (std::size_t t = 0; t < nt; ++t) {
     const std::uint8_t* mine = list.touched(static_cast<int>(t));
-    std::size_t first = 0, last = nb;
-    while (first < nb && !mine[first]) ++first;
+    const std::size_t first = list.split()[t + 1] / bs;
+    std::size_t last = t + 1 < nt ? nb : first;
     while (last > first && !mine[last - 1]) --last;
     buffer_begin_[t] = std::min(n, first * bs);
     const std::size_t span = std::min(n, last * bs) - buffer_begin_[t];
@@ -188,14 +186,14 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const double inv_rc3 = inverse_cube(s.contact_radius);
   const RecordLoad records{sphere_.data()};
   const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
-  // Sphere i's record is g[i]: thread t's buffer holds the spheres from buffer_begin_[t] on, so
+  // The thread's own spheres, [split_t, split_t+1), are written in the output f; a neighbour j
+  // past them in the buffer, as g[j]: the buffer holds the spheres from buffer_begin_[t] on, so
   // g lies that many records before it (formed as an integer: as a pointer it would point
   // outside the buffer). An index shifted at each pair instead cost 1.5 % at 2·10^5 spheres.
-  ForceRecord* g = f_.data();
-  if (t > 0) {
-    const auto at = reinterpret_cast<std::uintptr_t>(buffer_[u].data()) - buffer_begin_[u] * sizeof(ForceRecord);
-    g = reinterpret_cast<ForceRecord*>(at);
-  }
+  ForceRecord* const f = f_.data();
+  const auto at = reinterpret_cast<std::uintptr_t>(buffer_[u].data()) - buffer_begin_[u] * sizeof(ForceRecord);
+  ForceRecord* const g = reinterpret_cast<ForceRecord*>(at);
+  const std::size_t own_end = split[u + 1];
   ForceSums sums;
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
@@ -214,8 +212,9 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
     const double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
     const std::size_t m = b.m;
     for (std::size_t k = 0; k < m; ++k) {
-      ForceRecord& a = g[bi[k]];
-      ForceRecord& c = g[bj[k]];
+      const auto j = static_cast<std::size_t>(bj[k]);
+      ForceRecord& a = f[bi[k]];  // an owner is always the thread's own
+      ForceRecord& c = (j < own_end ? f : g)[j];
       a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];
       c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
@@ -227,62 +226,42 @@ void ForceField::zero_output(std::size_t i0, std::size_t i1) {
   std::fill(f_.begin() + static_cast<std::ptrdiff_t>(i0), f_.begin() + static_cast<std::ptrdiff_t>(i1), ForceRecord{});
 }
 
-// With one thread the whole output; with more, each thread its share of the blocks thread 0
-// writes (the reduction sets the others).
-void ForceField::clear_output(const NeighbourList& list, int t, int threads) {
-  if (threads == 1) {
-    zero_output(0, f_.size());
-    return;
-  }
-  const IndexRange r = static_range(list.blocks(), t, threads);
-  zero_written_blocks(list, r.begin, r.end);
-}
-
-void ForceField::zero_written_blocks(const NeighbourList& list, std::size_t first, std::size_t last) {
-  const std::size_t n = f_.size(), bs = NeighbourList::force_block;
-  const std::uint8_t* mine = list.touched(0);
-  for (std::size_t b = first; b < last; ++b)
-    if (mine[b]) zero_output(b * bs, std::min(n, (b + 1) * bs));
-}
-
 namespace {
 
-// out[i] ← out[i] + buf[i] (or buf[i] where out holds nothing yet), buf[i] ← 0, i in [0, m).
-inline void add_and_clear(ForceRecord* out, ForceRecord* buf, std::size_t m, bool first) {
-  if (first) {
-    std::copy(buf, buf + m, out);
-  } else {
+// to[i] ← to[i] + from[i], from[i] ← 0, i in [0, m).
+inline void add_and_clear(ForceRecord* to, ForceRecord* from, std::size_t m) {
 #pragma omp simd
-    for (std::size_t i = 0; i < m; ++i) {
-      out[i].fx += buf[i].fx;
-      out[i].fy += buf[i].fy;
-      out[i].fz += buf[i].fz;
-      out[i].km += buf[i].km;
-    }
+  for (std::size_t i = 0; i < m; ++i) {
+    to[i].fx += from[i].fx;
+    to[i].fy += from[i].fy;
+    to[i].fz += from[i].fz;
+    to[i].km += from[i].km;
   }
-  std::fill(buf, buf + m, ForceRecord{});
+  std::fill(from, from + m, ForceRecord{});
 }
 
 }  // namespace
 
 void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
-  // Thread t's share of the blocks: the private buffers added into thread 0's output in thread
-  // order, each zeroed for next time. Only the blocks a thread can have written: the rest of
-  // its buffer is zero, and adding zero changes no bit (a sum started at +0 is never −0).
+  // Thread t's share of the blocks. Sphere i, owned by thread v, is ((p_0 + p_1) + …) + p_v:
+  // the shares of the threads below v, which sit in their buffers, summed in thread order into
+  // the first buffer that holds the block, then added to the output, which holds v's own share
+  // (x + y = y + x bit for bit). A buffer holds zeros where its thread wrote nothing, and
+  // adding zero changes no bit (a sum started at +0 is never −0), so only the blocks a thread's
+  // pairs can reach are read (NeighbourList::touched), and each is cleared for next time.
   const std::size_t n = f_.size(), bs = NeighbourList::force_block;
   const IndexRange r = static_range(list.blocks(), t, threads);
   for (std::size_t b = r.begin; b < r.end; ++b) {
-    const std::size_t i0 = b * bs, i1 = std::min(n, i0 + bs);
-    bool written = list.touched(0)[b] != 0;
-    for (int u = 1; u < threads; ++u) {
-      if (!list.touched(u)[b]) continue;
+    const std::size_t i0 = b * bs, m = std::min(n, i0 + bs) - i0;
+    ForceRecord* sum = nullptr;
+    for (int u = 0; u + 1 < threads; ++u) {
       const auto v = static_cast<std::size_t>(u);
-      add_and_clear(f_.data() + i0, buffer_[v].data() + (i0 - buffer_begin_[v]), i1 - i0, !written);
-      written = true;
+      if (i0 < buffer_begin_[v] || i0 >= buffer_begin_[v] + buffer_[v].size() || !list.touched(u)[b]) continue;
+      ForceRecord* share = buffer_[v].data() + (i0 - buffer_begin_[v]);
+      if (sum) add_and_clear(sum, share, m);
+      else sum = share;
     }
-    if (!written) {  // no pair reaches these spheres
-      zero_output(i0, i1);
-    }
+    if (sum) add_and_clear(f_.data() + i0, sum, m);
   }
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // Overlap forces over the Verlet half list (each pair computed once). Threads own static sphere
-// ranges balanced by pair count and accumulate into private force buffers, reduced in thread
-// order afterwards: race-free and bit-reproducible for a given thread count (OpenMM's scheme).
+// ranges balanced by pair count; each writes its own spheres in the output and the spheres past
+// them in a private buffer, reduced in thread order afterwards: race-free and bit-reproducible
+// for a given thread count (OpenMM's scheme).
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -126,13 +127,9 @@ class ForceField {
   void copy_spheres(const SphereState& s, int t, int threads);
   // Thread t's pairs into its buffer (thread 0: the output); its sums.
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
-  // Thread t's share of zeroing the output before the pairs.
-  void clear_output(const NeighbourList& list, int t, int threads);
   void zero_output(std::size_t i0, std::size_t i1);  // the records [i0, i1)
-  // The output's blocks [first, last) that thread 0 writes, zeroed.
-  void zero_written_blocks(const NeighbourList& list, std::size_t first, std::size_t last);
-  // Thread t's share of the blocks: every other thread's buffer added into the output, in
-  // thread order (only the blocks each can have written: NeighbourList::touched).
+  // Thread t's share of the blocks: the buffers added into the output, in thread order (only
+  // the blocks each can have written: NeighbourList::touched).
   void reduce_buffers(const NeighbourList& list, int t, int threads);
   // Adds thread 0's phase boundaries clock[0..3] and the end of the reduction to *times_.
   void record_phases(const double* clock, double end);
@@ -141,8 +138,9 @@ class ForceField {
   std::vector<SphereRecord> sphere_;  // the centres and radii, copied at each evaluation (use_records_)
   std::size_t record_limit_ = default_record_limit;
   bool use_records_ = false;
-  // Per-thread buffers (thread 0 writes f_ directly): thread t's holds the spheres from
-  // buffer_begin_[t] on, its first touched block, to the end of its last (32 B a sphere each).
+  // Per-thread buffers for the spheres past a thread's own (which it writes in f_ directly):
+  // thread t's holds the spheres from buffer_begin_[t] on, the block where its own spheres end,
+  // to the end of the last block its pairs reach (32 B a sphere; the last thread's is empty).
   std::vector<std::vector<ForceRecord>> buffer_;
   std::vector<std::size_t> buffer_begin_;
   std::vector<ForceSums> part_;  // per-thread sums of one evaluation

@@ -377,10 +377,12 @@ TEST_CASE("forces: a force field reused across lists and states gives a fresh on
 }
 
 TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, with the same forces") {
-  // 80 000 spheres in the engine's spatial order (20 blocks of NeighbourList::force_block). Equal
-  // spheres: a thread's neighbours lie near its own spheres, so its buffer holds about its
-  // share. Size ratio 10: the largest spheres, at the end, are every thread's neighbours, so
-  // buffer t runs from its first sphere to the end, (T − 1)/2·n in all.
+  // 80 000 spheres in the engine's spatial order (20 blocks of NeighbourList::force_block). A
+  // buffer holds the spheres past its thread's own that its pairs reach. Equal spheres: a
+  // thread's neighbours lie near its own spheres, but thread 0's first spheres reach the last
+  // ones across the periodic boundary, so its buffer runs to the end and the others' hold a
+  // block or two. Size ratio 10: the largest spheres, at the end, are every thread's
+  // neighbours, so buffer t runs from the end of its spheres to the end, (T − 1)/2·n in all.
   const std::size_t n = 80000;
   std::mt19937_64 rng(150);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -458,4 +460,64 @@ TEST_CASE("forces: an engine refuses spheres whose radii are not in ascending or
   SphereState s = sorted;
   std::swap(s.radius[3], s.radius[4]);  // 0.05 before 0.02: two levels' radii mixed
   CHECK_THROWS_WITH_AS(Engine(s, 1, DevicePlan{}), doctest::Contains("ascending"), std::invalid_argument);
+}
+
+TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread order") {
+  // The documented order of the reduction (forces.hpp): thread u's pairs are its rows
+  // [split_u, split_u+1), each summed in list order into its own share p_u, and sphere i's force
+  // is ((p_0 + p_1) + …) + p_{T−1}, bit for bit, however the threads store their shares.
+  std::vector<double> r;
+  std::mt19937_64 rng(161);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < 30000; ++k) r.push_back(std::pow(10.0, -u(rng)));
+  for (const bool equal : {true, false}) {
+    CAPTURE(equal);
+    SphereState s = random_state_at(equal ? std::vector<double>(r.size(), 1.0) : r, 0.7, 162);
+    s.contact_radius = equal ? 0.0 : s.radius.back();
+    std::vector<GridLevel> levels = make_levels(s.radius);
+    spatial_order(s, levels, s.scale, 0.2);
+    const std::size_t n = s.size();
+    const double inv_rc3 = inverse_cube(s.contact_radius);
+    for (const int threads : {1, 2, 3, 4}) {
+     for (const std::size_t record_limit : {ForceField::default_record_limit, std::size_t{0}}) {
+      CAPTURE(threads);
+      CAPTURE(record_limit);
+      NeighbourList list(0.2);
+      list.build(s, levels, threads);
+      ForceField field;
+      field.set_record_limit(record_limit);
+      field.compute(s, list, threads);
+      field.compute(s, list, threads);  // the second evaluation: the buffers start from zero again
+      std::vector<ForceRecord> expected(n);
+      for (int t = 0; t < threads; ++t) {
+        std::vector<ForceRecord> share(n);
+        for (std::size_t i = list.split()[static_cast<std::size_t>(t)]; i < list.split()[static_cast<std::size_t>(t) + 1]; ++i)
+          for (std::size_t k = list.begin(i); k < list.begin(i + 1); ++k) {
+            const auto j = static_cast<std::size_t>(list.neighbours()[k]);
+            const PairForce q = overlap_pair(s.x[i] - s.x[j], s.y[i] - s.y[j], s.z[i] - s.z[j], s.scale * (s.radius[i] + s.radius[j]),
+                                             pair_weight(s.radius[i], s.radius[j], inv_rc3));
+            share[i].fx += q.fx; share[i].fy += q.fy; share[i].fz += q.fz; share[i].km += q.stiffness;
+            share[j].fx -= q.fx; share[j].fy -= q.fy; share[j].fz -= q.fz; share[j].km += q.stiffness;
+          }
+        for (std::size_t i = 0; i < n; ++i) {
+          if (t == 0) {
+            expected[i] = share[i];
+            continue;
+          }
+          expected[i].fx += share[i].fx; expected[i].fy += share[i].fy;
+          expected[i].fz += share[i].fz; expected[i].km += share[i].km;
+        }
+      }
+      std::size_t differ = 0, contacts = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const ForceRecord& a = field.records()[i];
+        const ForceRecord& b = expected[i];
+        differ += a.fx != b.fx || a.fy != b.fy || a.fz != b.fz || a.km != b.km;
+        contacts += b.km > 0;
+      }
+      CHECK(contacts > n / 2);
+      CHECK(differ == 0);
+     }
+    }
+  }
 }
