@@ -243,9 +243,9 @@ inline void add_and_clear(ForceRecord* to, ForceRecord* from, std::size_t m) {
 }  // namespace
 
 void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
-  // Thread t's share of the blocks. Sphere i, owned by thread v, is ((p_0 + p_1) + …) + p_v:
-  // the shares of the threads below v, which sit in their buffers, summed in thread order into
-  // the first buffer that holds the block, then added to the output, which holds v's own share
+  // Thread t's share of the blocks. Sphere i, owned by thread o, is ((p_0 + p_1) + …) + p_o:
+  // the shares of the threads below o, which sit in their buffers, summed in thread order into
+  // the first buffer that holds the block, then added to the output, which holds o's own share
   // (x + y = y + x bit for bit). A buffer holds zeros where its thread wrote nothing, and
   // adding zero changes no bit (a sum started at +0 is never −0), so only the blocks a thread's
   // pairs can reach are read (NeighbourList::touched), and each is cleared for next time.
