@@ -145,20 +145,9 @@ struct GrowthTimes {
   double step_ms = 0, step_cpu_ms = 0, build_ms = 0;  // wall; CPU / threads
   long builds = 0;
   std::size_t pairs = 0, contacts = 0;
-  std::size_t reduced = 0;  // spheres of the buffers' blocks the reduction reads (reduced_spheres)
+  std::size_t reduced = 0;  // spheres of the buffers' blocks the reduction reads (ForceField::reduced_spheres)
   KernelTimes kernels;
 };
-
-// Spheres the force reduction reads: each thread's buffer blocks, past its own spheres, that
-// its pairs reach (ForceField::reduce_buffers).
-std::size_t reduced_spheres(const NeighbourList& list, std::size_t n, int threads) {
-  const std::size_t bs = NeighbourList::force_block;
-  std::size_t total = 0;
-  for (int t = 0; t + 1 < threads; ++t)
-    for (std::size_t b = list.split()[static_cast<std::size_t>(t) + 1] / bs; b < list.blocks(); ++b)
-      if (list.touched(t)[b]) total += std::min(n, (b + 1) * bs) - b * bs;
-  return total;
-}
 
 GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
   double volume = 0;
@@ -189,7 +178,7 @@ GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
   g.build_ms = 1e3 * cpu_since(b0) / threads;
   g.pairs = list.pairs();
   g.contacts = contacts(e.state(), list);
-  g.reduced = reduced_spheres(list, e.state().size(), threads);
+  g.reduced = ForceField::reduced_spheres(list, e.state().size(), threads);
   g.kernels = time_kernels(e.state(), levels, list, threads, repeat);
   return g;
 }

@@ -179,6 +179,15 @@ void ForceField::size_buffers(const NeighbourList& list, std::size_t n, int thre
   }
 }
 
+std::size_t ForceField::reduced_spheres(const NeighbourList& list, std::size_t n, int threads) {
+  const std::size_t bs = NeighbourList::force_block;
+  std::size_t total = 0;
+  for (int t = 0; t + 1 < threads; ++t)
+    for (std::size_t b = list.split()[static_cast<std::size_t>(t) + 1] / bs; b < list.blocks(); ++b)
+      if (list.touched(t)[b]) total += std::min(n, (b + 1) * bs) - b * bs;
+  return total;
+}
+
 ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list, int t) {
   const auto u = static_cast<std::size_t>(t);
   const auto& split = list.split();

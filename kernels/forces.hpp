@@ -113,7 +113,10 @@ class ForceField {
   void set_record_limit(std::size_t n) { record_limit_ = n; }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
-  // Spheres held by the other threads' buffers together (32 B each), as sized at the last evaluation.
+  // Spheres the reduction reads for this list on this many threads: the blocks past each
+  // thread's own spheres that its pairs reach (the benchmarks' byte model).
+  static std::size_t reduced_spheres(const NeighbourList& list, std::size_t n, int threads);
+  // Spheres held by the threads' buffers together (32 B each), as sized at the last evaluation.
   std::size_t buffered_spheres() const {
     std::size_t total = 0;
     for (const auto& b : buffer_) total += b.size();
@@ -125,7 +128,7 @@ class ForceField {
   void size_buffers(const NeighbourList& list, std::size_t n, int threads);
   // Thread t's share of the spheres copied into sphere_.
   void copy_spheres(const SphereState& s, int t, int threads);
-  // Thread t's pairs into its buffer (thread 0: the output); its sums.
+  // Thread t's pairs: its own spheres into the output, the spheres past them into its buffer; its sums.
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
   void zero_output(std::size_t i0, std::size_t i1);  // the records [i0, i1)
   // Thread t's share of the blocks: the buffers added into the output, in thread order (only

@@ -398,6 +398,7 @@ TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, w
     list1.build(s, levels, 1);
     one.compute(s, list1, 1);
     CHECK(one.buffered_spheres() == 0);
+    CHECK(ForceField::reduced_spheres(list1, n, 1) == 0);
     const auto limits = equal ? std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.3}} : std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.5}};
     for (const auto& [threads, most] : limits) {
       NeighbourList list(0.2);
@@ -406,6 +407,11 @@ TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, w
       f.compute(s, list, threads);
       MESSAGE(threads << " threads: the buffers hold " << f.buffered_spheres() << " spheres (" << threads - 1 << " × " << n << " untrimmed)");
       CHECK(f.buffered_spheres() <= most * static_cast<double>(n));
+      // The reduction reads only the blocks within the buffers that the pairs reach.
+      const std::size_t reduced = ForceField::reduced_spheres(list, n, threads);
+      MESSAGE(threads << " threads: the reduction reads " << reduced << " spheres");
+      CHECK(reduced > 0);
+      CHECK(reduced <= f.buffered_spheres());
       const std::vector<double> fx = f.fx(), fx1 = one.fx();
       double worst = 0, scale = 0;
       for (std::size_t i = 0; i < n; ++i) {
