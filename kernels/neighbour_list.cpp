@@ -74,37 +74,63 @@ struct LevelSearch {
   double skin;
 };
 
-// Appends the members [first, last) of the level within the cutoff σ_ij + skin of sphere i.
-// Within its own level (j > i only) a quarter or more of the candidates are pairs, and a branch
-// per candidate mispredicts at most of them: there every candidate is written at the end and
-// the count moves on by one where it is a pair. Across levels hits are rare, the branch is
-// predicted, and writing every candidate would cost more (size ratio 1000: 21 → 29 ms a build).
-void scan_members(const LevelSearch& q, std::int32_t first, std::int32_t last, std::vector<std::int32_t>& out) {
-  if (first >= last) return;
+// Sphere i's candidates of one level, the members of the cells within reach, are copied run
+// by run into one array, then tested in one loop: a loop per run mispredicted its exit at
+// every run (9 per sphere within a level of equal spheres). Runs are copied kCopy entries at a
+// time, the overshoot overwritten by the next run, so a run of up to kCopy members is one
+// predictable iteration.
+constexpr std::int32_t kCopy = 8;
+
+// Appends members [first, last) to cand at `at`, which has room for kCopy past them; returns
+// the new end.
+inline std::size_t copy_run(const std::vector<std::int32_t>& members, std::int32_t first, std::int32_t last,
+                            std::int32_t* cand, std::size_t at) {
+  const auto size = static_cast<std::int32_t>(members.size());
+  const std::int32_t* from = members.data();
+  for (std::int32_t k = first; k < last; k += kCopy) {
+    std::int32_t* dst = cand + at + static_cast<std::size_t>(k - first);
+    if (k + kCopy <= size) {
+#pragma omp simd
+      for (std::int32_t u = 0; u < kCopy; ++u) dst[u] = from[k + u];
+    } else {
+      for (std::int32_t u = 0; u < size - k; ++u) dst[u] = from[k + u];
+    }
+  }
+  return at + static_cast<std::size_t>(last - first);
+}
+
+// Appends the candidates cand[0, count) within the cutoff σ_ij + skin of sphere i.
+// Within its own level (j > i only) a quarter or more of the candidates j > i are pairs, and a
+// branch per candidate mispredicts at most of them: there every candidate j > i is written at
+// the end and the count moves on by one where it is a pair (the j ≤ i come first, in the
+// runs of the cells before i's, and the branch on them is predicted). Across levels hits are
+// rare, the branch is predicted, and writing every candidate would cost more (size ratio 1000:
+// 21 → 29 ms a build).
+void test_candidates(const LevelSearch& q, const std::int32_t* cand, std::size_t count, std::vector<std::int32_t>& out) {
   const SphereState& s = q.s;
   const double scale = s.scale;
   const std::size_t i = q.i;
   const double xi = s.x[i], yi = s.y[i], zi = s.z[i], ri = s.radius[i];
   const double *px = s.x.data(), *py = s.y.data(), *pz = s.z.data(), *rad = s.radius.data();
-  const std::int32_t* members = q.level.members.data();
   const auto is_pair = [&](std::size_t j) {
     const double cut = scale * (ri + rad[j] + q.skin);
     const double dx = min_image(xi - px[j]), dy = min_image(yi - py[j]), dz = min_image(zi - pz[j]);
     return dx * dx + dy * dy + dz * dz < cut * cut;
   };
   if (!q.same) {
-    for (std::int32_t k = first; k < last; ++k)
-      if (is_pair(static_cast<std::size_t>(members[k]))) out.push_back(members[k]);
+    for (std::size_t k = 0; k < count; ++k)
+      if (is_pair(static_cast<std::size_t>(cand[k]))) out.push_back(cand[k]);
     return;
   }
   std::size_t found = out.size();
-  out.resize(found + static_cast<std::size_t>(last - first));  // room for every candidate
+  out.resize(found + count);  // room for every candidate
   std::int32_t* dst = out.data();
-  for (std::int32_t k = first; k < last; ++k) {
-    const std::int32_t j = members[k];
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::int32_t j = cand[k];
     const auto sj = static_cast<std::size_t>(j);
+    if (sj <= i) continue;
     dst[found] = j;
-    found += static_cast<std::size_t>(is_pair(sj) & (sj > i));
+    found += static_cast<std::size_t>(is_pair(sj));
   }
   out.resize(found);
 }
@@ -355,9 +381,10 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
   offset_.resize(n + 1);
   ChunkAppender appender(offset_, neighbour_, expected_entries_);
   fill_in_order(threads, appender, [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
+    std::vector<std::int32_t> candidates;
     for (std::size_t i = first; i < last; ++i) {
       const std::size_t before = out.size();
-      find_pairs(s, levels, i, out);
+      find_pairs(s, levels, i, candidates, out);
       offset_[i + 1] = out.size() - before;
     }
   });
@@ -469,13 +496,13 @@ std::vector<std::pair<std::int32_t, std::int32_t>> NeighbourList::search_movers(
   // one thread's, in the order found.
   using Pair = std::pair<std::int32_t, std::int32_t>;
   std::vector<Pair> added = joined_by_range<Pair>(movers.size(), threads, [&](int, IndexRange r, std::vector<Pair>& mine) {
-    std::vector<std::int32_t> found;
+    std::vector<std::int32_t> found, candidates;
     for (std::size_t k = r.begin; k < r.end; ++k) {
       const std::int32_t m = movers[k];
       const auto i = static_cast<std::size_t>(m);
       const auto p = static_cast<std::size_t>(level_of_[i]);
       found.clear();
-      for (std::size_t q = 0; q < nl; ++q) search_level(s, levels[q], i, false, pair_skin(p, q, nl), found);
+      for (std::size_t q = 0; q < nl; ++q) search_level(s, levels[q], i, false, pair_skin(p, q, nl), candidates, found);
       // Every pair once: a pair of two movers is the smaller one's to add.
       for (const std::int32_t j : found)
         if (j != m && !(mover_[static_cast<std::size_t>(j)] && j < m)) mine.emplace_back(std::min(m, j), std::max(m, j));
@@ -611,7 +638,7 @@ void NeighbourList::choose_search_sides(const std::vector<GridLevel>& levels, do
 }
 
 void NeighbourList::search_level(const SphereState& s, const GridLevel& level, std::size_t i, bool same,
-                                 double skin, std::vector<std::int32_t>& out) const {
+                                 double skin, std::vector<std::int32_t>& candidates, std::vector<std::int32_t>& out) const {
   const int m = level.cells;
   // Cells within reach of i: R_i + R_max of the level + the skin of the pair of levels.
   const double reach = s.scale * (s.radius[i] + level.r_max + skin);
@@ -628,13 +655,19 @@ void NeighbourList::search_level(const SphereState& s, const GridLevel& level, s
   // `members` (two where the row wraps): one loop per run rather than per cell, same order.
   const int z_first = std::min(span[2], m - c0);
   const std::int32_t* start = level.cell_start.data();
-  const LevelSearch search{s, level, i, same, skin};
+  std::size_t count = 0;  // candidates[0, count): the runs' members so far
+  const auto add_run = [&](std::int32_t first, std::int32_t last) {
+    if (count + static_cast<std::size_t>(last - first) + kCopy > candidates.size())
+      candidates.resize(2 * (count + static_cast<std::size_t>(last - first) + kCopy));
+    count = copy_run(level.members, first, last, candidates.data(), count);
+  };
   for (int a = 0, ca = wrap_any(lo[0], m); a < span[0]; ++a, ca = next(ca))
     for (int b = 0, cb = b0; b < span[1]; ++b, cb = next(cb)) {
       const int row = (ca * m + cb) * m;
-      scan_members(search, start[row + c0], start[row + c0 + z_first], out);
-      if (z_first < span[2]) scan_members(search, start[row], start[row + span[2] - z_first], out);
+      add_run(start[row + c0], start[row + c0 + z_first]);
+      if (z_first < span[2]) add_run(start[row], start[row + span[2] - z_first]);
     }
+  test_candidates(LevelSearch{s, level, i, same, skin}, candidates.data(), count, out);
 }
 
 void NeighbourList::collect_partners(const SphereState& s, const std::vector<GridLevel>& levels, int threads) {
@@ -650,12 +683,13 @@ void NeighbourList::collect_partners(const SphereState& s, const std::vector<Gri
     for (std::size_t q = p + 1; q < nl; ++q) searches[q] = searches[q] || from_larger_[p * nl + q];
   if (std::find(searches.begin(), searches.end(), 1) == searches.end()) return;
   const std::size_t chunks = fill_chunks(n, threads, found_, [&](std::size_t first, std::size_t last, std::vector<std::int32_t>& out) {
+    std::vector<std::int32_t> candidates;
     for (std::size_t i = first; i < last; ++i) {
       const std::size_t q = static_cast<std::size_t>(level_of_[i]);
       if (!searches[q]) continue;
       out.push_back(-static_cast<std::int32_t>(i) - 1);
       for (std::size_t p = 0; p < q; ++p)
-        if (from_larger_[p * nl + q]) search_level(s, levels[p], i, false, skin_[p * nl + q], out);
+        if (from_larger_[p * nl + q]) search_level(s, levels[p], i, false, skin_[p * nl + q], candidates, out);
     }
   });
   // Counting sort by the smaller sphere: partner_start_[j] ends as the first of j's partners.
@@ -677,7 +711,7 @@ void NeighbourList::collect_partners(const SphereState& s, const std::vector<Gri
 }
 
 void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
-                               std::vector<std::int32_t>& out) const {
+                               std::vector<std::int32_t>& candidates, std::vector<std::int32_t>& out) const {
   // Sphere i of level p searches its own level (j > i) and each larger level q whose pairs
   // with p are found from the smaller side; for the others it takes the partners the spheres
   // of q found (ascending, so level by level). Every pair once, in the smaller sphere's row.
@@ -695,7 +729,7 @@ void NeighbourList::find_pairs(const SphereState& s, const std::vector<GridLevel
       while (partner < partner_end && *partner < last) out.push_back(*partner++);
       continue;
     }
-    search_level(s, levels[q], i, q == p, skin_[p * nl + q], out);
+    search_level(s, levels[q], i, q == p, skin_[p * nl + q], candidates, out);
   }
 }
 

@@ -141,12 +141,14 @@ class NeighbourList {
   // The pairs of the level pairs searched from the larger side, as each smaller sphere's
   // partners (partner_start_, partner_); empty when every pair is searched from the smaller.
   void collect_partners(const SphereState& s, const std::vector<GridLevel>& levels, int threads);
-  // Appends the neighbours j of sphere i (each pair once) within the cutoff.
+  // Appends the neighbours j of sphere i (each pair once) within the cutoff; `candidates` is
+  // the caller's scratch (kept from sphere to sphere, so that its room is reused).
   void find_pairs(const SphereState& s, const std::vector<GridLevel>& levels, std::size_t i,
-                  std::vector<std::int32_t>& out) const;
-  // Appends the members j of one level within σ_ij + skin of sphere i (j > i if `same`).
+                  std::vector<std::int32_t>& candidates, std::vector<std::int32_t>& out) const;
+  // Appends the members j of one level within σ_ij + skin of sphere i (j > i if `same`): the
+  // members of the cells within reach gathered into `candidates`, then tested in one loop.
   void search_level(const SphereState& s, const GridLevel& level, std::size_t i, bool same, double skin,
-                    std::vector<std::int32_t>& out) const;
+                    std::vector<std::int32_t>& candidates, std::vector<std::int32_t>& out) const;
   // Partial updates, each on all threads where it reads every sphere or row: the movers (flags
   // in mover_) and each level's largest displacement of the others; the movers' pairs (lower
   // index first) in the order found; the rows rewritten chunk by chunk, the movers' old pairs
