@@ -64,11 +64,10 @@ inline int wrap_any(int c, int n) {
   return c < 0 ? c + n : c;
 }
 
-// Sphere i's search of one level: with j > i only in i's own level, and the skin of the pair
-// of levels.
+// Sphere i's test of one level's candidates: with j > i only in i's own level, and the skin
+// of the pair of levels.
 struct LevelSearch {
   const SphereState& s;
-  const GridLevel& level;
   std::size_t i;
   bool same;
   double skin;
@@ -667,7 +666,7 @@ void NeighbourList::search_level(const SphereState& s, const GridLevel& level, s
       add_run(start[row + c0], start[row + c0 + z_first]);
       if (z_first < span[2]) add_run(start[row], start[row + span[2] - z_first]);
     }
-  test_candidates(LevelSearch{s, level, i, same, skin}, candidates.data(), count, out);
+  test_candidates(LevelSearch{s, i, same, skin}, candidates.data(), count, out);
 }
 
 void NeighbourList::collect_partners(const SphereState& s, const std::vector<GridLevel>& levels, int threads) {
