@@ -651,7 +651,7 @@ void NeighbourList::search_level(const SphereState& s, const GridLevel& level, s
   const auto next = [m](int c) { return c + 1 == m ? 0 : c + 1; };
   const int b0 = wrap_any(lo[1], m), c0 = wrap_any(lo[2], m);
   // Along z a row's cells are consecutive in the cell order, so their members are one run of
-  // `members` (two where the row wraps): one loop per run rather than per cell, same order.
+  // `members` (two where the row wraps), copied whole rather than cell by cell, in the same order.
   const int z_first = std::min(span[2], m - c0);
   const std::int32_t* start = level.cell_start.data();
   std::size_t count = 0;  // candidates[0, count): the runs' members so far
