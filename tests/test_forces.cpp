@@ -485,45 +485,45 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
     const std::size_t n = s.size();
     const double inv_rc3 = inverse_cube(s.contact_radius);
     for (const int threads : {1, 2, 3, 4}) {
-     for (const std::size_t record_limit : {ForceField::default_record_limit, std::size_t{0}}) {
-      CAPTURE(threads);
-      CAPTURE(record_limit);
-      NeighbourList list(0.2);
-      list.build(s, levels, threads);
-      ForceField field;
-      field.set_record_limit(record_limit);
-      field.compute(s, list, threads);
-      field.compute(s, list, threads);  // the second evaluation: the buffers start from zero again
-      std::vector<ForceRecord> expected(n);
-      for (int t = 0; t < threads; ++t) {
-        std::vector<ForceRecord> share(n);
-        for (std::size_t i = list.split()[static_cast<std::size_t>(t)]; i < list.split()[static_cast<std::size_t>(t) + 1]; ++i)
-          for (std::size_t k = list.begin(i); k < list.begin(i + 1); ++k) {
-            const auto j = static_cast<std::size_t>(list.neighbours()[k]);
-            const PairForce q = overlap_pair(s.x[i] - s.x[j], s.y[i] - s.y[j], s.z[i] - s.z[j], s.scale * (s.radius[i] + s.radius[j]),
-                                             pair_weight(s.radius[i], s.radius[j], inv_rc3));
-            share[i].fx += q.fx; share[i].fy += q.fy; share[i].fz += q.fz; share[i].km += q.stiffness;
-            share[j].fx -= q.fx; share[j].fy -= q.fy; share[j].fz -= q.fz; share[j].km += q.stiffness;
+      for (const std::size_t record_limit : {ForceField::default_record_limit, std::size_t{0}}) {
+        CAPTURE(threads);
+        CAPTURE(record_limit);
+        NeighbourList list(0.2);
+        list.build(s, levels, threads);
+        ForceField field;
+        field.set_record_limit(record_limit);
+        field.compute(s, list, threads);
+        field.compute(s, list, threads);  // the second evaluation: the buffers start from zero again
+        std::vector<ForceRecord> expected(n);
+        for (int t = 0; t < threads; ++t) {
+          std::vector<ForceRecord> share(n);
+          for (std::size_t i = list.split()[static_cast<std::size_t>(t)]; i < list.split()[static_cast<std::size_t>(t) + 1]; ++i)
+            for (std::size_t k = list.begin(i); k < list.begin(i + 1); ++k) {
+              const auto j = static_cast<std::size_t>(list.neighbours()[k]);
+              const PairForce q = overlap_pair(s.x[i] - s.x[j], s.y[i] - s.y[j], s.z[i] - s.z[j], s.scale * (s.radius[i] + s.radius[j]),
+                                               pair_weight(s.radius[i], s.radius[j], inv_rc3));
+              share[i].fx += q.fx; share[i].fy += q.fy; share[i].fz += q.fz; share[i].km += q.stiffness;
+              share[j].fx -= q.fx; share[j].fy -= q.fy; share[j].fz -= q.fz; share[j].km += q.stiffness;
+            }
+          for (std::size_t i = 0; i < n; ++i) {
+            if (t == 0) {
+              expected[i] = share[i];
+              continue;
+            }
+            expected[i].fx += share[i].fx; expected[i].fy += share[i].fy;
+            expected[i].fz += share[i].fz; expected[i].km += share[i].km;
           }
-        for (std::size_t i = 0; i < n; ++i) {
-          if (t == 0) {
-            expected[i] = share[i];
-            continue;
-          }
-          expected[i].fx += share[i].fx; expected[i].fy += share[i].fy;
-          expected[i].fz += share[i].fz; expected[i].km += share[i].km;
         }
+        std::size_t differ = 0, contacts = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+          const ForceRecord& a = field.records()[i];
+          const ForceRecord& b = expected[i];
+          differ += a.fx != b.fx || a.fy != b.fy || a.fz != b.fz || a.km != b.km;
+          contacts += b.km > 0;
+        }
+        CHECK(contacts > n / 2);
+        CHECK(differ == 0);
       }
-      std::size_t differ = 0, contacts = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        const ForceRecord& a = field.records()[i];
-        const ForceRecord& b = expected[i];
-        differ += a.fx != b.fx || a.fy != b.fy || a.fz != b.fz || a.km != b.km;
-        contacts += b.km > 0;
-      }
-      CHECK(contacts > n / 2);
-      CHECK(differ == 0);
-     }
     }
   }
 }
