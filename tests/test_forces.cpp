@@ -17,6 +17,7 @@
 #include "kernels/sphere_state.hpp"
 
 using namespace resos::kernels;
+using resos_test::log_uniform_radii;
 using resos_test::random_state;
 using resos_test::random_state_at;
 using resos_test::scale_for;
@@ -232,10 +233,7 @@ TEST_CASE("forces: coincident centres and deep overlaps give finite forces (no N
 }
 
 TEST_CASE("forces: thread counts agree, and the same thread count repeats bit for bit") {
-  std::vector<double> r;
-  std::mt19937_64 rng(121);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int k = 0; k < 4000; ++k) r.push_back(std::pow(10.0, -u(rng)));
+  const std::vector<double> r = log_uniform_radii(4000, 1.0, 121);
   Setup w(random_state_at(r, 0.75, 122), 4);
   std::vector<std::vector<double>> fx(5);
   std::vector<double> energy(5);
@@ -334,10 +332,7 @@ TEST_CASE("forces: FIRE, step limit and the control callback") {
 
 TEST_CASE("forces: a force field reused across lists and states gives a fresh one's forces bit for bit") {
   // 3·4096 + 100 spheres: several blocks of the buffers' bookkeeping (NeighbourList::force_block).
-  std::vector<double> r;
-  std::mt19937_64 rng(131);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int k = 0; k < 3 * 4096 + 100; ++k) r.push_back(std::pow(10.0, -0.5 * u(rng)));
+  const std::vector<double> r = log_uniform_radii(3 * 4096 + 100, 0.5, 131);
   const SphereState dense = random_state_at(r, 0.70, 132);
   SphereState dilute = dense;
   dilute.scale = dense.scale * 0.2;  // φ/125: most spheres have no pair at all
@@ -384,10 +379,7 @@ TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, w
   // block or two. Size ratio 10: the largest spheres, at the end, are every thread's
   // neighbours, so buffer t runs from the end of its spheres to the end, (T − 1)/2·n in all.
   const std::size_t n = 80000;
-  std::mt19937_64 rng(150);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::vector<double> broad(n);
-  for (double& r : broad) r = std::pow(10.0, -u(rng));
+  const std::vector<double> broad = log_uniform_radii(n, 1.0, 150);
   for (const bool equal : {true, false}) {
     CAPTURE(equal);
     SphereState s = random_state_at(equal ? std::vector<double>(n, 1.0) : broad, 0.6, 151);
@@ -427,10 +419,7 @@ TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, w
 TEST_CASE("forces: the pair law reads the sphere records or the state's arrays with the same bits") {
   // Size ratio 10 at φ 0.75 (thousands of overlapping pairs), 1 to 3 threads; one field switched
   // between the two loads, and fields that only ever used one of them.
-  std::vector<double> r;
-  std::mt19937_64 rng(141);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int k = 0; k < 2 * 4096 + 300; ++k) r.push_back(std::pow(10.0, -u(rng)));
+  const std::vector<double> r = log_uniform_radii(2 * 4096 + 300, 1.0, 141);
   const SphereState s = random_state_at(r, 0.75, 142);
   for (int threads : {1, 2, 3}) {
     std::vector<GridLevel> lv = make_levels(s.radius);
@@ -474,10 +463,7 @@ TEST_CASE("forces: a field reused across samples gives a fresh field's forces, b
   // neighbours; equal spheres: a block or two, and the periodic wrap), evaluated in turn by one
   // field on 2 and 3 threads, must give what a fresh field gives.
   const std::size_t n = 30000;
-  std::mt19937_64 rng(171);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::vector<double> broad(n);
-  for (double& r : broad) r = std::pow(10.0, -u(rng));
+  const std::vector<double> broad = log_uniform_radii(n, 1.0, 171);
   std::vector<SphereState> samples = {random_state_at(broad, 0.7, 172), random_state_at(std::vector<double>(n, 1.0), 0.6, 173),
                                       random_state_at(broad, 0.65, 174)};
   std::vector<std::vector<GridLevel>> levels;
@@ -510,10 +496,7 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
   // The documented order of the reduction (forces.hpp): thread u's pairs are its rows
   // [split_u, split_u+1), each summed in list order into its own share p_u, and sphere i's force
   // is ((p_0 + p_1) + …) + p_{T−1}, bit for bit, however the threads store their shares.
-  std::vector<double> r;
-  std::mt19937_64 rng(161);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int k = 0; k < 30000; ++k) r.push_back(std::pow(10.0, -u(rng)));
+  const std::vector<double> r = log_uniform_radii(30000, 1.0, 161);
   for (const bool equal : {true, false}) {
     CAPTURE(equal);
     SphereState s = random_state_at(equal ? std::vector<double>(r.size(), 1.0) : r, 0.7, 162);

@@ -22,6 +22,7 @@
 #include "kernels/sphere_state.hpp"
 
 using namespace resos::kernels;
+using resos_test::log_uniform_radii;
 using resos_test::random_state;
 using resos_test::random_state_at;
 using resos_test::scale_for;
@@ -207,10 +208,7 @@ TEST_CASE("grid: levels are factor-2 bands, contiguous, empty bands dropped") {
     CHECK(levels[0].end == 10);
   }
   SUBCASE("log-uniform over three decades: ~10 levels") {
-    std::vector<double> r;
-    std::mt19937_64 rng(5);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    for (int k = 0; k < 2000; ++k) r.push_back(std::pow(10.0, -3.0 * u(rng)));
+    std::vector<double> r = log_uniform_radii(2000, 3.0, 5);
     std::sort(r.begin(), r.end());
     const auto levels = make_levels(r);
     check_levels(levels, r);
@@ -335,10 +333,7 @@ TEST_CASE("grid: pairs across box faces, edges and corners (periodic images)") {
 }
 
 TEST_CASE("grid: 1, 2 and 4 threads give the same list") {
-  std::vector<double> r;
-  std::mt19937_64 rng(51);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int k = 0; k < 3000; ++k) r.push_back(std::pow(10.0, -1.5 * u(rng)));
+  const std::vector<double> r = log_uniform_radii(3000, 1.5, 51);
   const SphereState s = random_state(r, scale_for(r, 0.6), 52);
   std::vector<std::size_t> offsets;
   std::vector<std::int32_t> neighbours;
