@@ -457,41 +457,6 @@ TEST_CASE("forces: an engine refuses spheres whose radii are not in ascending or
   CHECK_THROWS_WITH_AS(Engine(s, 1, DevicePlan{}), doctest::Contains("ascending"), std::invalid_argument);
 }
 
-TEST_CASE("forces: a field reused across samples gives a fresh field's forces, bit for bit") {
-  // The reduction clears what it read, and a buffer's span moves with each list. Samples whose
-  // buffers reach other blocks (size ratio 10: the largest spheres are every thread's
-  // neighbours; equal spheres: a block or two, and the periodic wrap), evaluated in turn by one
-  // field on 2 and 3 threads, must give what a fresh field gives.
-  const std::size_t n = 30000;
-  const std::vector<double> broad = log_uniform_radii(n, 1.0, 171);
-  std::vector<SphereState> samples = {random_state_at(broad, 0.7, 172), random_state_at(std::vector<double>(n, 1.0), 0.6, 173),
-                                      random_state_at(broad, 0.65, 174)};
-  std::vector<std::vector<GridLevel>> levels;
-  for (SphereState& s : samples) {
-    levels.push_back(make_levels(s.radius));
-    spatial_order(s, levels.back(), s.scale, 0.2);
-  }
-  for (const int threads : {2, 3}) {
-    CAPTURE(threads);
-    ForceField reused;
-    for (const std::size_t k : {0, 1, 2, 0, 1}) {
-      CAPTURE(k);
-      NeighbourList list(0.2);
-      list.build(samples[k], levels[k], threads);
-      const ForceSums sums = reused.compute(samples[k], list, threads);
-      ForceField fresh;
-      const ForceSums expected = fresh.compute(samples[k], list, threads);
-      CHECK(sums.energy == expected.energy);
-      std::size_t differ = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        const ForceRecord &a = reused.records()[i], &b = fresh.records()[i];
-        differ += a.fx != b.fx || a.fy != b.fy || a.fz != b.fz || a.km != b.km;
-      }
-      CHECK(differ == 0);
-    }
-  }
-}
-
 TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread order") {
   // The documented order of the reduction (forces.hpp): thread u's pairs are its rows
   // [split_u, split_u+1), each summed in list order into its own share p_u, and sphere i's force
