@@ -35,6 +35,11 @@ inline resos::kernels::SphereState random_state(std::vector<double> radius, doub
   return s;
 }
 
+// The same at packing density φ.
+inline resos::kernels::SphereState random_state_at(const std::vector<double>& radius, double phi, std::uint64_t seed) {
+  return random_state(radius, scale_for(radius, phi), seed);
+}
+
 // n radii log-uniform over `decades` decades below 1: r = 10^(−decades·u), u uniform in [0, 1).
 inline std::vector<double> log_uniform_radii(std::size_t n, double decades, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -42,11 +47,6 @@ inline std::vector<double> log_uniform_radii(std::size_t n, double decades, std:
   std::vector<double> radius(n);
   for (double& r : radius) r = std::pow(10.0, -decades * u(rng));
   return radius;
-}
-
-// The same at packing density φ.
-inline resos::kernels::SphereState random_state_at(const std::vector<double>& radius, double phi, std::uint64_t seed) {
-  return random_state(radius, scale_for(radius, phi), seed);
 }
 
 }  // namespace resos_test
