@@ -1,13 +1,15 @@
 // Pair-kernel throughput: pair evaluations per second per core on a jammed packing (the
 // engine's own state after `pack`), and the cost of one neighbour-list build.
 //   bench_kernels [--n 100000] [--threads T] [--repeat 200] [--ratio R] [--target PHI]
-//                 [--breakdown STEPS] [--stream N]
+//                 [--breakdown STEPS] [--movers SHARE] [--stream N]
 // --ratio R: log-uniform diameters on [1/R, 1] (number ∝ 1/d) instead of equal spheres.
 // --target PHI [--phi0 PHI0]: the state is the first valid one at φ ≥ PHI, from a random start
 //   at PHI0 (default 0.70): a cheaper state than a jammed one.
 // --breakdown STEPS: one minimiser step taken apart (bench/README.md, "The step at 10^6"):
 //   STEPS steps of a growth driven like the protocol's (list builds included), then each
-//   kernel alone on the state it reached, with the bytes it moves; --stream N (10^8, 0: none):
+//   kernel alone on the state it reached, with the bytes it moves; --movers SHARE: the growth's
+//   partial list updates (PackingOptions::list_mover_share, the protocol's 0.25 by default; 0:
+//   full builds only); --stream N (10^8, 0: none):
 //   copy and triad over N doubles at 1 and T threads, the machine's attainable bandwidth.
 #include <omp.h>
 
@@ -44,6 +46,7 @@ struct Options {
   int threads = omp_get_max_threads(), repeat = 200;
   double ratio = 1.0, target = 0.0, phi0 = 0.0;
   long breakdown = 0;
+  double movers = PackingOptions{}.list_mover_share;
   std::size_t stream = 100000000;
 };
 
@@ -143,16 +146,17 @@ std::size_t contacts(const SphereState& s, const NeighbourList& list) {
 // builds); then each kernel alone on the state it reached (time_kernels).
 struct GrowthTimes {
   double step_ms = 0, step_cpu_ms = 0, build_ms = 0;  // wall; CPU / threads
-  long builds = 0;
+  long builds = 0, updates = 0;  // full list builds (the first after the reorder included), partial updates
   std::size_t pairs = 0, contacts = 0;
   std::size_t reduced = 0;  // spheres of the buffers' blocks the reduction reads (ForceField::reduced_spheres)
   KernelTimes kernels;
 };
 
-GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
+GrowthTimes time_growth(SphereState s, int threads, long steps, double movers, int repeat) {
   double volume = 0;
   for (double r : s.radius) volume += 4.0 / 3.0 * std::numbers::pi * r * r * r;
   Engine e(std::move(s), threads, DevicePlan{});
+  e.set_list_mover_share(movers);
   e.reorder();
   double phi = volume * std::pow(e.state().scale, 3);
   FireMinimiser fire(e);
@@ -161,7 +165,7 @@ GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
     e.state().scale = std::cbrt(phi / volume);
     return true;
   };
-  const long builds0 = e.list().builds();
+  const long builds0 = e.list().builds(), updates0 = e.list().updates();
   const auto t0 = Clock::now();
   const auto c0 = std::clock();
   const RelaxResult r = fire.drive(steps, control, [](const ForceSums&, long) {});
@@ -170,6 +174,7 @@ GrowthTimes time_growth(SphereState s, int threads, long steps, int repeat) {
   g.step_ms = 1e3 * seconds_since(t0) / done;
   g.step_cpu_ms = 1e3 * cpu_since(c0) / done / threads;
   g.builds = e.list().builds() - builds0;
+  g.updates = e.list().updates() - updates0;
   // One more build of the list on the state reached, timed (as the engine does it).
   std::vector<GridLevel> levels = e.levels();
   NeighbourList list(e.list().skin_factor());
@@ -205,7 +210,7 @@ StepBytes step_bytes(std::size_t n, std::size_t pairs, std::size_t reduced) {
 }
 
 void print_breakdown(const Options& o, const SphereState& s) {
-  const GrowthTimes g = time_growth(s, o.threads, o.breakdown, o.repeat);
+  const GrowthTimes g = time_growth(s, o.threads, o.breakdown, o.movers, o.repeat);
   const KernelTimes& k = g.kernels;
   const StepBytes b = step_bytes(s.size(), g.pairs, g.reduced);
   const double calls = static_cast<double>(std::max<long>(k.force.calls, 1));
@@ -219,10 +224,10 @@ void print_breakdown(const Options& o, const SphereState& s) {
               static_cast<double>(g.pairs) / (1e-3 * k.force_ms) / o.threads, k.force_ms, 1e3 * k.force.zero / calls,
               1e3 * k.force.pairs / calls, 1e3 * k.force.wait / calls, 1e3 * k.force.reduce / calls, k.power_ms,
               k.move_ms, parts_ms);
-  std::printf("\"growth_step_cpu_ms\":%.3f,\"growth_step_ms\":%.3f,\"growth_steps\":%ld,\"builds\":%ld,\"build_ms\":%.2f,\"build_ms_per_step\":%.3f,"
+  std::printf("\"growth_step_cpu_ms\":%.3f,\"growth_step_ms\":%.3f,\"growth_steps\":%ld,\"movers\":%.2f,\"builds\":%ld,\"updates\":%ld,\"build_ms\":%.2f,\"build_ms_per_step\":%.3f,"
               "\"MB\":{\"zero\":%.1f,\"pairs\":%.1f,\"reduce\":%.1f,\"power\":%.1f,\"move\":%.1f,\"step\":%.1f},"
               "\"GBps\":{\"force\":%.2f,\"power\":%.2f,\"move\":%.2f,\"kernels\":%.2f,\"growth_step\":%.2f}}}\n",
-              g.step_cpu_ms, g.step_ms, o.breakdown, g.builds, g.build_ms, build_per_step, b.zero, b.pairs, b.reduce, b.power,
+              g.step_cpu_ms, g.step_ms, o.breakdown, o.movers, g.builds, g.updates, g.build_ms, build_per_step, b.zero, b.pairs, b.reduce, b.power,
               b.move, b.step(), b.force() / k.force_ms, b.power / k.power_ms, b.move / k.move_ms, b.step() / parts_ms,
               b.step() / g.step_cpu_ms);
   std::fflush(stdout);
@@ -246,6 +251,7 @@ Options parse(int argc, char** argv) {
     else if (k == "--target") o.target = std::stod(v);
     else if (k == "--phi0") o.phi0 = std::stod(v);
     else if (k == "--breakdown") o.breakdown = std::stol(v);
+    else if (k == "--movers") o.movers = std::stod(v);
     else if (k == "--stream") o.stream = std::stoul(v);
     else {
       std::fprintf(stderr, "bench_kernels: unknown option %s\n", k.c_str());

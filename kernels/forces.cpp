@@ -64,10 +64,10 @@ std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offs
 }
 
 // Where the pair law reads a neighbour j's centre and radius: the 32-byte records (one cache
-// line per neighbour, which GCC loads whole and transposes into lanes), or the state's four
-// arrays (four gathers, four lines). The same values either way, so the same bits. The record
-// is read through a reference: returned by value, GCC 12 gathered its members one by one in
-// some builds (as slow as the arrays; bench/README.md, "One record per neighbour").
+// line per neighbour, whose members GCC loads into the lanes one by one with scalar loads and
+// inserts), or the state's four arrays (four gathers, four lines). The same values either way,
+// so the same bits. The record is read through a reference: returned by value, GCC 12 gathered
+// its members in some builds (as slow as the arrays; bench/README.md, "One record per neighbour").
 struct RecordLoad {
   const SphereRecord* sphere;
   const SphereRecord& operator()(std::int32_t j) const { return sphere[j]; }
