@@ -1,7 +1,7 @@
 // Pair-kernel throughput: pair evaluations per second per core on a jammed packing (the
 // engine's own state after `pack`), and the cost of one neighbour-list build.
 //   bench_kernels [--n 100000] [--threads T] [--repeat 200] [--ratio R] [--target PHI]
-//                 [--breakdown STEPS] [--movers SHARE] [--stream N]
+//                 [--breakdown STEPS] [--movers SHARE] [--stream N] [--latency ROUNDS]
 // --ratio R: log-uniform diameters on [1/R, 1] (number ∝ 1/d) instead of equal spheres.
 // --target PHI [--phi0 PHI0]: the state is the first valid one at φ ≥ PHI, from a random start
 //   at PHI0 (default 0.70): a cheaper state than a jammed one.
@@ -11,9 +11,13 @@
 //   partial list updates (PackingOptions::list_mover_share, the protocol's 0.25 by default; 0:
 //   full builds only); --stream N (10^8, 0: none):
 //   copy and triad over N doubles at 1 and T threads, the machine's attainable bandwidth.
+// --latency ROUNDS (0: none): the time one cache line takes from one of the pool's threads to
+//   another (two threads hand a counter back and forth ROUNDS times): what a pair loop pays for
+//   each neighbour that the other thread wrote last (bench/README.md, session 30).
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -48,6 +52,7 @@ struct Options {
   long breakdown = 0;
   double movers = PackingOptions{}.list_mover_share;
   std::size_t stream = 100000000;
+  long latency = 0;
 };
 
 // A jammed state (fast preset) in the engine's units: unit cube, radii ascending, spatial order.
@@ -96,6 +101,25 @@ Bandwidth stream_bandwidth(std::size_t n, int threads) {
   }
   if (a[n / 2] != 7.0) std::printf("stream: wrong result\n");
   return best;
+}
+
+// One-way core-to-core latency, ns: two of the pool's threads hand a counter on through one
+// cache line, each waiting for the other's value before it writes the next, `rounds` times.
+double handover_ns(long rounds) {
+  alignas(64) std::atomic<long> turn{0};
+  Clock::time_point t0;
+#pragma omp parallel num_threads(2)
+  {
+    const long me = omp_get_thread_num();
+#pragma omp barrier
+    if (me == 0) t0 = Clock::now();
+    for (long v = me; v < 2 * rounds; v += 2) {
+      while (turn.load(std::memory_order_acquire) != v) {
+      }
+      turn.store(v + 1, std::memory_order_release);
+    }
+  }
+  return 1e9 * seconds_since(t0) / (2.0 * static_cast<double>(rounds));
 }
 
 // Milliseconds per call of each kernel of a step alone, repeated on the same state: the
@@ -253,6 +277,7 @@ Options parse(int argc, char** argv) {
     else if (k == "--breakdown") o.breakdown = std::stol(v);
     else if (k == "--movers") o.movers = std::stod(v);
     else if (k == "--stream") o.stream = std::stoul(v);
+    else if (k == "--latency") o.latency = std::stol(v);
     else {
       std::fprintf(stderr, "bench_kernels: unknown option %s\n", k.c_str());
       std::exit(2);
@@ -293,4 +318,7 @@ int main(int argc, char** argv) {
               pairs / secs / o.threads, 1e3 * build_s, sink / o.repeat);
   std::fflush(stdout);
   if (o.breakdown > 0) print_breakdown(o, by_radius);
+  // On one processor each hand-over would wait for the scheduler: no figure of a cache line.
+  if (o.latency > 0 && omp_get_num_procs() < 2) std::fprintf(stderr, "bench_kernels: --latency needs two processors\n");
+  else if (o.latency > 0) std::printf("{\"latency\":{\"rounds\":%ld,\"one_way_ns\":%.1f}}\n", o.latency, handover_ns(o.latency));
 }
