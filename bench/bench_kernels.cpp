@@ -142,7 +142,7 @@ KernelTimes time_kernels(SphereState s, const std::vector<GridLevel>& levels, co
   k.force_ms = 1e3 * cpu_since(c0) / repeat / threads;
   c0 = std::clock();
   double sink = 0;
-  for (int r = 0; r < repeat; ++r) sink += cpu.power(s).ff;
+  for (int r = 0; r < repeat; ++r) sink += cpu.power(s, list).ff;
   k.power_ms = 1e3 * cpu_since(c0) / repeat / threads;
   c0 = std::clock();
   for (int r = 0; r < repeat; ++r) cpu.move(s, levels, list, still, disp);

@@ -2,6 +2,7 @@
 // The CPU backend of the engine (engine.hpp): OpenMP threads over static index ranges, partial
 // results per range combined in range order (parallel.hpp), so the same thread count gives the
 // same bits. It supplies the loops; the per-sphere bodies are in fire_kernels.hpp and forces.hpp.
+#include <span>
 #include <vector>
 
 #include "kernels/fire_kernels.hpp"
@@ -16,7 +17,7 @@ class CpuBackend {
   explicit CpuBackend(int threads) : threads_(threads) {}
 
   ForceSums forces(const SphereState& s, const NeighbourList& list) { return forces_.compute(s, list, threads_); }
-  FirePower power(const SphereState& s);
+  FirePower power(const SphereState& s, const NeighbourList& list);
   // level_disp[q] ← the largest displacement in level q since the list build.
   void move(SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list, const FireMove& m,
             std::vector<double>& level_disp);
@@ -34,8 +35,13 @@ class CpuBackend {
   bool has_list() const { return true; }
 
  private:
+  // Thread t's spheres in the FIRE passes: the list's ranges for t, or a static range of [0, n)
+  // while no list fits the state.
+  std::span<const IndexRange> spheres_of(const NeighbourList& list, std::size_t n, int t);
+  // level_disp[q]: the largest body(i) over level q, each thread over spheres_of(list, n, t).
   template <class Body>
-  void level_max(std::size_t n, const std::vector<GridLevel>& levels, std::vector<double>& level_disp, Body body);
+  void level_max(const NeighbourList& list, std::size_t n, const std::vector<GridLevel>& levels, std::vector<double>& level_disp,
+                 Body body);
   // level_disp[q] = sqrt(max over ranges of their squared displacement in level q).
   void combine_level_max(std::vector<double>& level_disp) const;
 
@@ -43,6 +49,7 @@ class CpuBackend {
   ForceField forces_;
   std::vector<double> range_disp_;  // per range, per level: squared displacement
   std::vector<FirePower> range_power_;
+  std::vector<IndexRange> static_;  // per thread: its static range, the fallback of spheres_of
 };
 
 }  // namespace resos::kernels

@@ -26,7 +26,7 @@ void DeviceBackend::before_list_build(SphereState& s) {
   positions_to_host(s);
 }
 
-FirePower DeviceBackend::power(const SphereState& s) {
+FirePower DeviceBackend::power(const SphereState& s, const NeighbourList&) {
   const std::size_t n = s.size();
   const ForceRecord* f = forces_.records();
   const double *vx = s.vx.data(), *vy = s.vy.data(), *vz = s.vz.data();

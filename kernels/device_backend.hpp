@@ -22,7 +22,7 @@ class DeviceBackend {
 
   ForceSums forces(const SphereState& s, const NeighbourList&) { return forces_.compute(s); }
   // The power pass in forces_.chunks() ranges, combined in range order.
-  FirePower power(const SphereState& s);
+  FirePower power(const SphereState& s, const NeighbourList& list);
   void move(SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list, const FireMove& m,
             std::vector<double>& level_disp);
   void displacement(const SphereState& s, const std::vector<GridLevel>& levels, const NeighbourList& list,

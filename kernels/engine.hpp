@@ -50,7 +50,7 @@ class Engine {
 
   // The kernels of one minimiser step.
   ForceSums forces() { return visit([&](auto& b) { return b.forces(s_, list_); }); }
-  FirePower power() { return visit([&](auto& b) { return b.power(s_); }); }
+  FirePower power() { return visit([&](auto& b) { return b.power(s_, list_); }); }
   // The move pass, then a list rebuild if some pair of levels may have missed a contact.
   void move(const FireMove& m);
 

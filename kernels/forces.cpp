@@ -80,7 +80,7 @@ struct ArrayLoad {
 // Phase 1 of a block: the pair law of pairs [0, b.m), vectorised over pairs, into b.px … b.pk;
 // the sums go on from `sums`.
 template <class Load>
-void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double scale, double inv_rc3, ForceSums& sums) {
+[[gnu::always_inline]] inline void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double scale, double inv_rc3, ForceSums& sums) {
   const double *ox = b.ox, *oy = b.oy, *oz = b.oz, *orad = b.orad;
   double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
   double energy = sums.energy, max_overlap = sums.max_overlap, force2 = sums.pair_force2;
@@ -112,11 +112,9 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
   {
     const int t = omp_get_thread_num();
     if (timed && t == 0) clock[0] = thread_cpu_seconds();
-    copy_spheres(s, t, threads);
     // Each thread zeroes its own spheres of the output, which no other thread writes (their
     // buffers were zeroed by the last reduction); only the records' copy is shared before the pairs.
-    const IndexRange own{list.split()[static_cast<std::size_t>(t)], list.split()[static_cast<std::size_t>(t) + 1]};
-    zero_output(own.begin, own.end);
+    start_own(s, list, t);
     if (use_records_) {
 #pragma omp barrier
     }
@@ -145,10 +143,12 @@ void ForceField::record_phases(const double* clock, double end) {
   ++times_->calls;
 }
 
-void ForceField::copy_spheres(const SphereState& s, int t, int threads) {
-  if (!use_records_) return;
-  const IndexRange r = static_range(s.size(), t, threads);
-  for (std::size_t i = r.begin; i < r.end; ++i) sphere_[i] = {s.x[i], s.y[i], s.z[i], s.radius[i]};
+void ForceField::start_own(const SphereState& s, const NeighbourList& list, int t) {
+  for (const IndexRange& r : list.ranges(t)) {
+    if (use_records_)
+      for (std::size_t i = r.begin; i < r.end; ++i) sphere_[i] = {s.x[i], s.y[i], s.z[i], s.radius[i]};
+    zero_output(r.begin, r.end);
+  }
 }
 
 void ForceField::size_buffers(const NeighbourList& list, std::size_t n, int threads) {
@@ -157,61 +157,79 @@ void ForceField::size_buffers(const NeighbourList& list, std::size_t n, int thre
   if (use_records_) sphere_.resize(n);
   else std::vector<SphereRecord>().swap(sphere_);
   const auto nt = static_cast<std::size_t>(threads);
-  if (buffer_.size() != nt) {
-    buffer_.assign(nt, {});
-    buffer_begin_.assign(nt, 0);
-  }
-  // Thread t's buffer holds the spheres past its own, from the block where they start to the
-  // last block its pairs reach; the last thread's pairs reach none. Between evaluations every
-  // buffer is all zeros (the reduction clears what was written), so moving its span keeps it so.
+  buffer_.resize(nt);
+  block_base_.resize(nt);
+  // Thread t's buffer holds the blocks of other threads' spheres its pairs reach, in block
+  // order. Between evaluations every buffer is all zeros (the reduction clears what was
+  // written), so handing its blocks' room to other blocks keeps it so.
   const std::size_t bs = NeighbourList::force_block, nb = list.blocks();
   for (std::size_t t = 0; t < nt; ++t) {
     const std::uint8_t* mine = list.touched(static_cast<int>(t));
-    const std::size_t first = list.split()[t + 1] / bs;
-    std::size_t last = t + 1 < nt ? nb : first;
-    while (last > first && !mine[last - 1]) --last;
-    buffer_begin_[t] = std::min(n, first * bs);
-    const std::size_t span = std::min(n, last * bs) - buffer_begin_[t];
+    std::vector<std::uintptr_t>& base = block_base_[t];
+    base.assign(nb, 0);
+    const std::size_t held = static_cast<std::size_t>(std::count(mine, mine + nb, std::uint8_t{1}));
     // Growing, a fresh buffer of zeros: a resize would copy the old one's zeros into it and
     // hold both at once (at 10^6 spheres, during the quench, that was the packing's peak).
-    if (span > buffer_[t].capacity()) std::vector<ForceRecord>().swap(buffer_[t]);
-    buffer_[t].resize(span);
+    if (held * bs > buffer_[t].capacity()) std::vector<ForceRecord>().swap(buffer_[t]);
+    buffer_[t].resize(held * bs);
+    std::size_t slot = 0;
+    for (std::size_t blk = 0; blk < nb; ++blk)
+      if (mine[blk])
+        base[blk] = reinterpret_cast<std::uintptr_t>(buffer_[t].data() + slot++ * bs) - blk * bs * sizeof(ForceRecord);
   }
 }
 
 std::size_t ForceField::reduced_spheres(const NeighbourList& list, std::size_t n, int threads) {
   const std::size_t bs = NeighbourList::force_block;
   std::size_t total = 0;
-  for (int t = 0; t + 1 < threads; ++t)
-    for (std::size_t b = list.split()[static_cast<std::size_t>(t) + 1] / bs; b < list.blocks(); ++b)
+  for (int t = 0; t < threads; ++t)
+    for (std::size_t b = 0; b < list.blocks(); ++b)
       if (list.touched(t)[b]) total += std::min(n, (b + 1) * bs) - b * bs;
   return total;
 }
 
+// Neighbour j is the thread's own: past its owner in a thread with one range (the owner's),
+// before the range's end; else by its thread.
+struct OwnByEnd {
+  std::size_t end;
+  bool operator()(std::size_t j) const { return j < end; }
+};
+struct OwnByThread {
+  const std::uint8_t* thread_of;
+  std::uint8_t t;
+  bool operator()(std::size_t j) const { return thread_of[j] == t; }
+};
+
 ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list, int t) {
+  ForceSums sums;
+  const std::vector<IndexRange>& mine = list.ranges(t);
+  if (mine.size() == 1) return accumulate_rows(s, list, mine[0], t, OwnByEnd{mine[0].end}, sums);
+  for (const IndexRange& rows : mine)
+    sums = accumulate_rows(s, list, rows, t, OwnByThread{list.thread_of(), static_cast<std::uint8_t>(t)}, sums);
+  return sums;
+}
+
+template <class Own>
+ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList& list, IndexRange rows, int t, Own own,
+                                      ForceSums sums) {
   const auto u = static_cast<std::size_t>(t);
-  const auto& split = list.split();
   const double scale = s.scale;
   const double inv_rc3 = inverse_cube(s.contact_radius);
   const RecordLoad records{sphere_.data()};
   const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
-  // The thread's own spheres, [split_t, split_t+1), are written in the output f; a neighbour j
-  // past them in the buffer, as g[j]: the buffer holds the spheres from buffer_begin_[t] on, so
-  // g lies that many records before it (formed as an integer: as a pointer it would point
-  // outside the buffer). An index shifted at each pair instead cost 1.5 % at 2·10^5 spheres.
+  // The thread's own spheres are written in the output f; another thread's sphere j in the
+  // record of its buffer that holds it (held, its block's base hoisted out of the loop).
   ForceRecord* const f = f_.data();
-  const auto at = reinterpret_cast<std::uintptr_t>(buffer_[u].data()) - buffer_begin_[u] * sizeof(ForceRecord);
-  ForceRecord* const g = reinterpret_cast<ForceRecord*>(at);
-  const std::size_t own_end = split[u + 1];
-  ForceSums sums;
+  const std::uintptr_t* const base = block_base_[u].data();
+  constexpr std::size_t bs = NeighbourList::force_block;
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
   // sphere in a monodisperse packing) vectorise this way; per-sphere inner loops would not.
   PairBlock b;  // on this thread's stack
   const std::size_t* offset = list.offsets().data();
-  std::size_t owner = split[u];
-  const std::size_t k_end = list.begin(split[u + 1]);
-  for (b.first = list.begin(split[u]); b.first < k_end; b.first += PairBlock::size) {
+  std::size_t owner = rows.begin;
+  const std::size_t k_end = list.begin(rows.end);
+  for (b.first = list.begin(rows.begin); b.first < k_end; b.first += PairBlock::size) {
     b.m = std::min(PairBlock::size, k_end - b.first);
     owner = fill_owners(b, owner, offset, s);
     const std::int32_t* bi = b.owner;
@@ -223,8 +241,9 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
     for (std::size_t k = 0; k < m; ++k) {
       const auto j = static_cast<std::size_t>(bj[k]);
       ForceRecord& a = f[bi[k]];  // an owner is always the thread's own
-      ForceRecord& c = (j < own_end ? f : g)[j];
       a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];
+      // A branch, taken rarely: most neighbours are the thread's own (its slab of every level).
+      ForceRecord& c = __builtin_expect(own(j), 1) ? f[j] : reinterpret_cast<ForceRecord*>(base[j / bs])[j];
       c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
   }
@@ -252,21 +271,21 @@ inline void add_and_clear(ForceRecord* to, ForceRecord* from, std::size_t m) {
 }  // namespace
 
 void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
-  // Thread t's share of the blocks. Sphere i, owned by thread o, is ((p_0 + p_1) + …) + p_o:
-  // the shares of the threads below o, which sit in their buffers, summed in thread order into
-  // the first buffer that holds the block, then added to the output, which holds o's own share
-  // (x + y = y + x bit for bit). A buffer holds zeros where its thread wrote nothing, and
-  // adding zero changes no bit (a sum started at +0 is never −0), so only the blocks a thread's
-  // pairs can reach are read (NeighbourList::touched), and each is cleared for next time.
+  // Thread t's share of the blocks. Sphere i, owned by thread o, is p_o + ((p_u + p_v) + …):
+  // the other threads' shares, which sit in their buffers, summed in thread order into the
+  // first buffer that holds the block, then added to the output, which holds o's own share
+  // (on two threads p_0 + p_1 for every sphere, as x + y = y + x bit for bit). A buffer holds
+  // zeros where its thread wrote nothing (its own spheres among them), and adding zero changes
+  // no bit (a sum started at +0 is never −0), so only the blocks a thread's pairs can reach are
+  // read (NeighbourList::touched), and each is cleared for next time.
   const std::size_t n = f_.size(), bs = NeighbourList::force_block;
   const IndexRange r = static_range(list.blocks(), t, threads);
   for (std::size_t b = r.begin; b < r.end; ++b) {
     const std::size_t i0 = b * bs, m = std::min(n, i0 + bs) - i0;
     ForceRecord* sum = nullptr;
-    for (int u = 0; u + 1 < threads; ++u) {
-      const auto v = static_cast<std::size_t>(u);
-      if (i0 < buffer_begin_[v] || i0 >= buffer_begin_[v] + buffer_[v].size() || !list.touched(u)[b]) continue;
-      ForceRecord* share = buffer_[v].data() + (i0 - buffer_begin_[v]);
+    for (int u = 0; u < threads; ++u) {
+      if (!list.touched(u)[b]) continue;
+      ForceRecord* share = held(static_cast<std::size_t>(u), i0);
       if (sum) add_and_clear(sum, share, m);
       else sum = share;
     }

@@ -1,10 +1,11 @@
 #pragma once
-// Overlap forces over the Verlet half list (each pair computed once). Threads own static sphere
-// ranges balanced by pair count; each writes its own spheres in the output and the spheres past
-// them in a private buffer, reduced in thread order afterwards: race-free and bit-reproducible
-// for a given thread count (OpenMM's scheme).
+// Overlap forces over the Verlet half list (each pair computed once). Threads own a range of
+// every level (NeighbourList::ranges, balanced by pair count); each writes its own spheres in the
+// output and the other threads' spheres in a private buffer, added to the output afterwards:
+// race-free and bit-reproducible for a given thread count (OpenMM's scheme).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "kernels/neighbour_list.hpp"
@@ -113,8 +114,8 @@ class ForceField {
   void set_record_limit(std::size_t n) { record_limit_ = n; }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
-  // Spheres the reduction reads for this list on this many threads: the blocks past each
-  // thread's own spheres that its pairs reach (the benchmarks' byte model).
+  // Spheres the reduction reads for this list on this many threads: the blocks of other
+  // threads' spheres that each thread's pairs reach (the benchmarks' byte model).
   static std::size_t reduced_spheres(const NeighbourList& list, std::size_t n, int threads);
   // Spheres held by the threads' buffers together (32 B each), as sized at the last evaluation.
   std::size_t buffered_spheres() const {
@@ -126,10 +127,14 @@ class ForceField {
  private:
   // The output, the records and each thread's buffer sized for this list (its touched blocks).
   void size_buffers(const NeighbourList& list, std::size_t n, int threads);
-  // Thread t's share of the spheres copied into sphere_.
-  void copy_spheres(const SphereState& s, int t, int threads);
-  // Thread t's pairs: its own spheres into the output, the spheres past them into its buffer; its sums.
+  // Thread t's own spheres: their records copied into sphere_ (use_records_), their output zeroed.
+  void start_own(const SphereState& s, const NeighbourList& list, int t);
+  // Thread t's pairs: its own spheres into the output, the other threads' into its buffer; its sums.
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
+  // The rows of `rows` (one of thread t's ranges), a block of pairs at a time; own(j) tells
+  // whether neighbour j is the thread's (written in the output) or not (in its buffer).
+  template <class Own>
+  ForceSums accumulate_rows(const SphereState& s, const NeighbourList& list, IndexRange rows, int t, Own own, ForceSums sums);
   void zero_output(std::size_t i0, std::size_t i1);  // the records [i0, i1)
   // Thread t's share of the blocks: the buffers added into the output, in thread order (only
   // the blocks each can have written: NeighbourList::touched).
@@ -141,11 +146,17 @@ class ForceField {
   std::vector<SphereRecord> sphere_;  // the centres and radii, copied at each evaluation (use_records_)
   std::size_t record_limit_ = default_record_limit;
   bool use_records_ = false;
-  // Per-thread buffers for the spheres past a thread's own (which it writes in f_ directly):
-  // thread t's holds the spheres from buffer_begin_[t] on, the block where its own spheres end,
-  // to the end of the last block its pairs reach (32 B a sphere; the last thread's is empty).
+  // Per-thread buffers for the other threads' spheres (a thread writes its own in f_ directly):
+  // thread t's holds the blocks its pairs reach there (NeighbourList::touched), one after the
+  // other (32 B a sphere; empty on one thread). Sphere j of block b is record j of
+  // block_base_[t][b], an address as an integer (it points outside the buffer; 0 for a block
+  // not held).
   std::vector<std::vector<ForceRecord>> buffer_;
-  std::vector<std::size_t> buffer_begin_;
+  std::vector<std::vector<std::uintptr_t>> block_base_;
+  // The record of thread t's buffer that holds sphere j (its block must be held).
+  ForceRecord* held(std::size_t t, std::size_t j) const {
+    return reinterpret_cast<ForceRecord*>(block_base_[t][j / NeighbourList::force_block]) + j;
+  }
   std::vector<ForceSums> part_;  // per-thread sums of one evaluation
   ForcePhaseTimes* times_ = nullptr;
 };

@@ -364,7 +364,7 @@ void spatial_order(SphereState& s, const std::vector<GridLevel>& levels, double 
 
 
 void NeighbourList::invalidate() {
-  free_storage(offset_, neighbour_, split_, touched_, x_ref_, y_ref_, z_ref_, level_of_, found_, partner_start_, partner_,
+  free_storage(offset_, neighbour_, ranges_, thread_of_, touched_, x_ref_, y_ref_, z_ref_, level_of_, found_, partner_start_, partner_,
                mover_);
 }
 
@@ -388,7 +388,7 @@ void NeighbourList::build(const SphereState& s, std::vector<GridLevel>& levels, 
     }
   });
   expected_entries_ = neighbour_.size() + neighbour_.size() / 10;
-  split_ = weighted_splits(offset_, threads);
+  assign_ranges(levels, threads);
   mark_touched_blocks(threads);
 
   keep_references(s, threads);
@@ -445,7 +445,7 @@ bool NeighbourList::update_movers(const SphereState& s, std::vector<GridLevel>& 
     z_ref_[i] = static_cast<float>(s.z[i]);
   }
   slack_ = std::move(slack);
-  split_ = weighted_splits(offset_, threads);
+  assign_ranges(levels, threads);
   mark_touched_blocks(threads);
   ++updates_;
   return true;
@@ -558,16 +558,48 @@ void NeighbourList::bin_levels(const SphereState& s, std::vector<GridLevel>& lev
   }
 }
 
+void NeighbourList::assign_ranges(const std::vector<GridLevel>& levels, int threads) {
+  // A sphere's thread is one byte (1 MB at 10^6 spheres).
+  if (threads < 1 || threads > 255) throw std::invalid_argument("packing engine: threads must be in [1, 255]");
+  const auto T = static_cast<std::size_t>(threads);
+  ranges_.assign(T, {});
+  thread_of_.resize(offset_.size() - 1);
+  // Weight before sphere i: offset_[i] + i (its rows' pairs and one per sphere), increasing.
+  const auto weight = [&](std::size_t i) { return static_cast<double>(offset_[i] + i); };
+  for (const GridLevel& level : levels) {
+    const double w0 = weight(level.begin), total = weight(level.end) - w0;
+    std::size_t cut = level.begin;
+    for (std::size_t t = 0; t < T; ++t) {
+      const double goal = w0 + total * static_cast<double>(t + 1) / static_cast<double>(T);
+      std::size_t next = level.end;
+      if (t + 1 < T) {  // the first sphere at or past the goal (weight increases)
+        std::size_t lo = cut, hi = level.end;
+        while (lo < hi) {
+          const std::size_t mid = lo + (hi - lo) / 2;
+          if (weight(mid) < goal) lo = mid + 1;
+          else hi = mid;
+        }
+        next = lo;
+      }
+      ranges_[t].push_back({cut, next});
+      std::fill(thread_of_.begin() + static_cast<std::ptrdiff_t>(cut), thread_of_.begin() + static_cast<std::ptrdiff_t>(next),
+                static_cast<std::uint8_t>(t));
+      cut = next;
+    }
+  }
+}
+
 void NeighbourList::mark_touched_blocks(int threads) {
   const std::size_t nb = blocks();
   touched_.assign(static_cast<std::size_t>(threads) * nb, 0);
 #pragma omp parallel for schedule(static) num_threads(threads)
   for (int t = 0; t < threads; ++t) {
     std::uint8_t* mark = touched_.data() + static_cast<std::size_t>(t) * nb;
-    const std::size_t first = split_[static_cast<std::size_t>(t)], last = split_[static_cast<std::size_t>(t) + 1];
-    if (first == last) continue;
-    for (std::size_t b = first / force_block; b <= (last - 1) / force_block; ++b) mark[b] = 1;
-    for (std::size_t k = offset_[first]; k < offset_[last]; ++k) mark[static_cast<std::size_t>(neighbour_[k]) / force_block] = 1;
+    for (const IndexRange& r : ranges_[static_cast<std::size_t>(t)])
+      for (std::size_t k = offset_[r.begin]; k < offset_[r.end]; ++k) {
+        const auto j = static_cast<std::size_t>(neighbour_[k]);
+        if (thread_of_[j] != t) mark[j / force_block] = 1;
+      }
   }
 }
 

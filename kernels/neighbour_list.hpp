@@ -43,6 +43,7 @@
 #include <utility>
 #include <vector>
 
+#include "kernels/parallel.hpp"
 #include "kernels/sphere_state.hpp"
 
 namespace resos::kernels {
@@ -104,14 +105,23 @@ class NeighbourList {
   // Sphere i owns entries [begin(i), end(i)): pair k is (i, neighbours()[k]). No owner array
   // is stored (4 bytes per pair, ~23 per sphere); kernels recover owners from the offsets.
   std::size_t pairs() const { return neighbour_.size(); }
-  // Thread t works on spheres [split[t], split[t+1]) in pair loops: equal pair counts per thread.
-  const std::vector<std::size_t>& split() const { return split_; }
+  // Thread t's spheres in pair loops and the FIRE passes: one range of every level (in level
+  // order), each level cut into `threads` ranges of near-equal weight (its rows' pairs and one
+  // per sphere). A level is in cell order along x first (spatial_order), so thread t's range of
+  // every level covers about the same slab of the box, and a sphere's neighbours in the larger
+  // levels are mostly its own thread's: their records and force lines stay in its core's cache
+  // (a single cut of the whole order gave the larger spheres, at its end, to the last thread;
+  // bench/README.md, session 30). thread_of()[i] is the thread of sphere i.
+  const std::vector<IndexRange>& ranges(int t) const { return ranges_[static_cast<std::size_t>(t)]; }
+  const std::uint8_t* thread_of() const { return thread_of_.data(); }
+  int threads() const { return static_cast<int>(ranges_.size()); }
   const std::vector<std::size_t>& offsets() const { return offset_; }
   // Spheres per block of the force buffers' bookkeeping (ForceField): 32 KB of one array.
   static constexpr std::size_t force_block = 4096;
   std::size_t blocks() const { return (offset_.size() + force_block - 2) / force_block; }
-  // touched(t)[b] != 0 when thread t's pairs may reach a sphere of block b (owner or
-  // neighbour; a superset is safe): the blocks of its force buffer it can write.
+  // touched(t)[b] != 0 when one of thread t's pairs reaches a sphere of block b that is
+  // another thread's: the blocks of its force buffer it can write (its own spheres it writes
+  // in the output).
   const std::uint8_t* touched(int t) const { return touched_.data() + static_cast<std::size_t>(t) * blocks(); }
   long builds() const { return builds_; }
   // Whether the last build found the pairs of levels p < q from level q's side.
@@ -132,7 +142,9 @@ class NeighbourList {
   // level_of_ for the n spheres, and the reference positions at the build, on all threads.
   void mark_levels(const std::vector<GridLevel>& levels, std::size_t n, int threads);
   void keep_references(const SphereState& s, int threads);
-  // touched_ from the split and the neighbours (after both are built).
+  // ranges_ and thread_of_ from the rows' lengths (after a build or a splice).
+  void assign_ranges(const std::vector<GridLevel>& levels, int threads);
+  // touched_ from the ranges and the neighbours (after both are built).
   void mark_touched_blocks(int threads);
   // For each pair of levels p < q, whether its pairs are found from level q's spheres
   // searching level p's grid (1) or the other way round (0): the side with fewer expected
@@ -162,7 +174,8 @@ class NeighbourList {
   double kappa_;
   std::vector<std::size_t> offset_;
   std::vector<std::int32_t> neighbour_;
-  std::vector<std::size_t> split_;
+  std::vector<std::vector<IndexRange>> ranges_;  // per thread, one range per level
+  std::vector<std::uint8_t> thread_of_;           // the thread of each sphere
   std::vector<std::uint8_t> touched_;  // threads × blocks(), see touched()
   std::vector<float> x_ref_, y_ref_, z_ref_;
   double scale_ref_ = 0;

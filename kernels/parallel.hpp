@@ -21,24 +21,6 @@ inline IndexRange static_range(std::size_t n, int part, int parts) {
   return {begin, begin + chunk + (p < extra ? 1 : 0)};
 }
 
-// Splits [0, n) into ranges of near-equal weight, with prefix[i] the weight before index i
-// (prefix has n + 1 entries). Used to balance pair loops by neighbour count.
-inline std::vector<std::size_t> weighted_splits(const std::vector<std::size_t>& prefix, int parts) {
-  const std::size_t n = prefix.size() - 1;
-  std::vector<std::size_t> split(static_cast<std::size_t>(parts) + 1, n);
-  split[0] = 0;
-  const double total = static_cast<double>(prefix[n]);
-  for (int p = 1; p < parts; ++p) {
-    const auto goal = static_cast<std::size_t>(total * p / parts);
-    split[static_cast<std::size_t>(p)] = static_cast<std::size_t>(
-        std::lower_bound(prefix.begin(), prefix.end(), goal) - prefix.begin());
-    split[static_cast<std::size_t>(p)] = std::min(split[static_cast<std::size_t>(p)], n);
-  }
-  for (int p = 1; p <= parts; ++p)
-    split[static_cast<std::size_t>(p)] = std::max(split[static_cast<std::size_t>(p)], split[static_cast<std::size_t>(p) - 1]);
-  return split;
-}
-
 // Runs body(t, range, out) on each thread t over its static range of [0, n), each thread into
 // its own vector, and joins the vectors in thread order: a body that appends in index order
 // gives one thread's result on any thread count.

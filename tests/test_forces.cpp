@@ -370,13 +370,14 @@ TEST_CASE("forces: a force field reused across lists and states gives a fresh on
   }
 }
 
-TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, with the same forces") {
+TEST_CASE("forces: each thread's buffer holds only the blocks its pairs reach, with the same forces") {
   // 80 000 spheres in the engine's spatial order (20 blocks of NeighbourList::force_block). A
-  // buffer holds the spheres past its thread's own that its pairs reach. Equal spheres: a
-  // thread's neighbours lie near its own spheres, but thread 0's first spheres reach the last
-  // ones across the periodic boundary, so its buffer runs to the end and the others' hold a
-  // block or two. Size ratio 10: the largest spheres, at the end, are every thread's
-  // neighbours, so buffer t runs from the end of its spheres to the end, (T − 1)/2·n in all.
+  // buffer holds the blocks of other threads' spheres that its thread's pairs reach. Equal
+  // spheres: a thread's neighbours lie near its own spheres, except where its slab of the box
+  // meets the next one's and, for thread 0, across the periodic boundary: a block or two each.
+  // Size ratio 10: each thread has a slab of every level, so its pairs reach the other
+  // threads' spheres at its slabs' edges, a few blocks per level (0.56 n at two threads, 1.23 n
+  // at four; a single cut of the whole order held 0.44 n and 1.31 n).
   const std::size_t n = 80000;
   const std::vector<double> broad = log_uniform_radii(n, 1.0, 150);
   for (const bool equal : {true, false}) {
@@ -390,7 +391,7 @@ TEST_CASE("forces: each thread's buffer spans only the blocks its pairs reach, w
     one.compute(s, list1, 1);
     CHECK(one.buffered_spheres() == 0);
     CHECK(ForceField::reduced_spheres(list1, n, 1) == 0);
-    const auto limits = equal ? std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.3}} : std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.5}};
+    const auto limits = equal ? std::vector<std::pair<int, double>>{{2, 0.3}, {4, 0.5}} : std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.3}};
     for (const auto& [threads, most] : limits) {
       NeighbourList list(0.2);
       list.build(s, levels, threads);
@@ -457,9 +458,9 @@ TEST_CASE("forces: an engine refuses spheres whose radii are not in ascending or
 }
 
 TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread order") {
-  // The documented order of the reduction (forces.hpp): thread u's pairs are its rows
-  // [split_u, split_u+1), each summed in list order into its own share p_u, and sphere i's force
-  // is ((p_0 + p_1) + …) + p_{T−1}, bit for bit, however the threads store their shares.
+  // The documented order of the reduction (forces.cpp): thread u's pairs are the rows of its
+  // ranges, each summed in list order into its own share p_u, and the force on sphere i of
+  // thread o is p_o + ((p_u + p_v) + …), the other threads' shares in thread order, bit for bit.
   const std::vector<double> r = log_uniform_radii(30000, 1.0, 161);
   for (const bool equal : {true, false}) {
     CAPTURE(equal);
@@ -479,10 +480,11 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
         field.set_record_limit(record_limit);
         field.compute(s, list, threads);
         field.compute(s, list, threads);  // the second evaluation: the buffers start from zero again
-        std::vector<ForceRecord> expected(n);
+        std::vector<std::vector<ForceRecord>> shares(static_cast<std::size_t>(threads), std::vector<ForceRecord>(n));
         for (int t = 0; t < threads; ++t) {
-          std::vector<ForceRecord> share(n);
-          for (std::size_t i = list.split()[static_cast<std::size_t>(t)]; i < list.split()[static_cast<std::size_t>(t) + 1]; ++i)
+          std::vector<ForceRecord>& share = shares[static_cast<std::size_t>(t)];
+          for (const IndexRange& rows : list.ranges(t))
+            for (std::size_t i = rows.begin; i < rows.end; ++i)
             for (std::size_t k = list.begin(i); k < list.begin(i + 1); ++k) {
               const auto j = static_cast<std::size_t>(list.neighbours()[k]);
               const PairForce q = overlap_pair(s.x[i] - s.x[j], s.y[i] - s.y[j], s.z[i] - s.z[j], s.scale * (s.radius[i] + s.radius[j]),
@@ -490,13 +492,25 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
               share[i].fx += q.fx; share[i].fy += q.fy; share[i].fz += q.fz; share[i].km += q.stiffness;
               share[j].fx -= q.fx; share[j].fy -= q.fy; share[j].fz -= q.fz; share[j].km += q.stiffness;
             }
-          for (std::size_t i = 0; i < n; ++i) {
-            if (t == 0) {
-              expected[i] = share[i];
-              continue;
+        }
+        std::vector<ForceRecord> expected(n);
+        for (std::size_t i = 0; i < n; ++i) {
+          const int o = list.thread_of()[i];
+          bool first = true;
+          ForceRecord others{};
+          for (int u = 0; u < threads; ++u) {
+            if (u == o) continue;
+            const ForceRecord& p = shares[static_cast<std::size_t>(u)][i];
+            if (first) others = p;
+            else {
+              others.fx += p.fx; others.fy += p.fy; others.fz += p.fz; others.km += p.km;
             }
-            expected[i].fx += share[i].fx; expected[i].fy += share[i].fy;
-            expected[i].fz += share[i].fz; expected[i].km += share[i].km;
+            first = false;
+          }
+          expected[i] = shares[static_cast<std::size_t>(o)][i];
+          if (!first) {
+            expected[i].fx += others.fx; expected[i].fy += others.fy;
+            expected[i].fz += others.fz; expected[i].km += others.km;
           }
         }
         std::size_t differ = 0, contacts = 0;

@@ -342,10 +342,20 @@ TEST_CASE("grid: 1, 2 and 4 threads give the same list") {
     std::vector<GridLevel> levels = make_levels(s.radius);
     NeighbourList list(0.2);
     list.build(s, levels, threads);
-    REQUIRE(list.split().size() == static_cast<std::size_t>(threads) + 1);
-    CHECK(list.split().front() == 0);
-    CHECK(list.split().back() == s.size());
-    CHECK(std::is_sorted(list.split().begin(), list.split().end()));
+    // Each level is cut into one range per thread, in thread order, and thread_of says whose.
+    REQUIRE(list.threads() == threads);
+    for (std::size_t q = 0; q < levels.size(); ++q) {
+      std::size_t at = levels[q].begin;
+      for (int t = 0; t < threads; ++t) {
+        REQUIRE(list.ranges(t).size() == levels.size());
+        const IndexRange r = list.ranges(t)[q];
+        CHECK(r.begin == at);
+        CHECK(r.end >= r.begin);
+        for (std::size_t i = r.begin; i < r.end; ++i) CHECK(list.thread_of()[i] == t);
+        at = r.end;
+      }
+      CHECK(at == levels[q].end);
+    }
     std::vector<std::int32_t> nb(list.neighbours(), list.neighbours() + list.pairs());
     if (threads == 1) {
       offsets = list.offsets();
@@ -751,4 +761,32 @@ TEST_CASE("grid: a build's and a partial update's peak memory hold the pairs onc
   const double update_peak = peak_resident_bytes() - before_update;
   MESSAGE("partial update's peak +" << update_peak / 1e6 << " MB");
   CHECK(update_peak < 0.25 * pairs + 1e6);  // through per-chunk lists: the pairs once more
+}
+
+TEST_CASE("grid: each thread's slab of every level keeps most of a broad sample's pairs on one thread") {
+  // Size ratio 10 (log-uniform, so the larger levels are well filled) in the engine's spatial
+  // order. Each thread owns a range of every level, about the same slab of the box in each:
+  // a pair reaches another thread's sphere only near a slab's edge. A single cut of the whole
+  // order gave the larger spheres, at its end, to the last thread (69 % of thread 0's pairs
+  // reached them in the wide example; docs/engine.md, "Forces").
+  const std::vector<double> r = log_uniform_radii(80000, 1.0, 181);
+  SphereState s = resos_test::random_state_at(r, 0.6, 182);
+  std::vector<GridLevel> levels = make_levels(s.radius);
+  REQUIRE(levels.size() >= 4);
+  spatial_order(s, levels, s.scale, 0.2);
+  for (const int threads : {2, 4}) {
+    CAPTURE(threads);
+    NeighbourList list(0.2);
+    list.build(s, levels, threads);
+    std::size_t pairs = 0, crossing = 0;
+    for (int t = 0; t < threads; ++t)
+      for (const IndexRange& rows : list.ranges(t))
+        for (std::size_t k = list.begin(rows.begin); k < list.begin(rows.end); ++k) {
+          ++pairs;
+          crossing += list.thread_of()[static_cast<std::size_t>(list.neighbours()[k])] != t;
+        }
+    CHECK(pairs == list.pairs());
+    MESSAGE(threads << " threads: " << crossing << " of " << pairs << " pairs reach another thread's sphere");
+    CHECK(static_cast<double>(crossing) < 0.1 * static_cast<double>(pairs) * (threads / 2.0));  // 2.7 % and 6.7 % measured
+  }
 }
