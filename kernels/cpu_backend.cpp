@@ -9,12 +9,12 @@
 
 namespace resos::kernels {
 
-// The list's ranges are the thread's pairs' spheres, whose forces and records sit in its core's cache.
-// One thread takes [0, n) whole: the union of its ranges, summed as one (the bits of any
-// build before the ranges).
+// The list's ranges hold the thread's pairs' spheres, whose forces and records are in its
+// core's cache. One thread takes [0, n) whole, the union of its ranges, summed in one pass (the
+// bits from before the ranges).
 std::span<const IndexRange> CpuBackend::spheres_of(const NeighbourList& list, std::size_t n, int t) {
   if (threads_ > 1 && list.built_for(n) && list.threads() == threads_) return list.ranges(t);
-  IndexRange& r = static_[static_cast<std::size_t>(t)];
+  IndexRange& r = fallback_[static_cast<std::size_t>(t)];
   r = static_range(n, t, threads_);
   return {&r, 1};
 }
@@ -23,7 +23,7 @@ FirePower CpuBackend::power(const SphereState& s, const NeighbourList& list) {
   const std::size_t n = s.size();
   const int T = threads_;
   range_power_.resize(static_cast<std::size_t>(T));
-  static_.resize(static_cast<std::size_t>(T));
+  fallback_.resize(static_cast<std::size_t>(T));
   const ForceRecord* f = forces_.records().data();
   const double *vx = s.vx.data(), *vy = s.vy.data(), *vz = s.vz.data();
 #pragma omp parallel num_threads(T)
@@ -57,7 +57,7 @@ void CpuBackend::level_max(const NeighbourList& list, std::size_t n, const std::
   const std::size_t nl = levels.size();
   const int T = threads_;
   range_disp_.assign(static_cast<std::size_t>(T) * nl, 0.0);
-  static_.resize(static_cast<std::size_t>(T));
+  fallback_.resize(static_cast<std::size_t>(T));
 #pragma omp parallel num_threads(T)
   {
     const int t = omp_get_thread_num();

@@ -1,7 +1,7 @@
 #pragma once
-// The CPU backend of the engine (engine.hpp): OpenMP threads over static index ranges, partial
-// results per range combined in range order (parallel.hpp), so the same thread count gives the
-// same bits. It supplies the loops; the per-sphere bodies are in fire_kernels.hpp and forces.hpp.
+// The CPU backend of the engine (engine.hpp): OpenMP threads over the list's ranges (each a slab
+// of every level, NeighbourList::ranges), partial results combined in thread order, so the same
+// thread count gives the same bits. It supplies the loops; the per-sphere bodies are in fire_kernels.hpp and forces.hpp.
 #include <span>
 #include <vector>
 
@@ -49,7 +49,7 @@ class CpuBackend {
   ForceField forces_;
   std::vector<double> range_disp_;  // per range, per level: squared displacement
   std::vector<FirePower> range_power_;
-  std::vector<IndexRange> static_;  // per thread: its static range, the fallback of spheres_of
+  std::vector<IndexRange> fallback_;  // per thread: its static range, for spheres_of without a list
 };
 
 }  // namespace resos::kernels

@@ -78,7 +78,8 @@ struct ArrayLoad {
 };
 
 // Phase 1 of a block: the pair law of pairs [0, b.m), vectorised over pairs, into b.px … b.pk;
-// the sums go on from `sums`.
+// the sums go on from `sums`. Inlined by force: called out of line from accumulate_rows, the
+// evaluation took 1.4× the time (bench/README.md, session 30).
 template <class Load>
 [[gnu::always_inline]] inline void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double scale, double inv_rc3, ForceSums& sums) {
   const double *ox = b.ox, *oy = b.oy, *oz = b.oz, *orad = b.orad;
@@ -188,15 +189,15 @@ std::size_t ForceField::reduced_spheres(const NeighbourList& list, std::size_t n
   return total;
 }
 
-// Neighbour j is the thread's own: past its owner in a thread with one range (the owner's),
-// before the range's end; else by its thread.
+// Whether neighbour j is the thread's own. A thread with one range (a sample of one level):
+// j is past its owner, so own when before the range's end. Otherwise by its thread.
 struct OwnByEnd {
   std::size_t end;
   bool operator()(std::size_t j) const { return j < end; }
 };
 struct OwnByThread {
-  const std::uint8_t* thread_of;
-  std::uint8_t t;
+  const std::uint16_t* thread_of;
+  std::uint16_t t;
   bool operator()(std::size_t j) const { return thread_of[j] == t; }
 };
 
@@ -205,7 +206,7 @@ ForceSums ForceField::accumulate(const SphereState& s, const NeighbourList& list
   const std::vector<IndexRange>& mine = list.ranges(t);
   if (mine.size() == 1) return accumulate_rows(s, list, mine[0], t, OwnByEnd{mine[0].end}, sums);
   for (const IndexRange& rows : mine)
-    sums = accumulate_rows(s, list, rows, t, OwnByThread{list.thread_of(), static_cast<std::uint8_t>(t)}, sums);
+    sums = accumulate_rows(s, list, rows, t, OwnByThread{list.thread_of(), static_cast<std::uint16_t>(t)}, sums);
   return sums;
 }
 
@@ -242,8 +243,7 @@ ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList&
       const auto j = static_cast<std::size_t>(bj[k]);
       ForceRecord& a = f[bi[k]];  // an owner is always the thread's own
       a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];
-      // A branch, taken rarely: most neighbours are the thread's own (its slab of every level).
-      ForceRecord& c = __builtin_expect(own(j), 1) ? f[j] : reinterpret_cast<ForceRecord*>(base[j / bs])[j];
+      ForceRecord& c = own(j) ? f[j] : reinterpret_cast<ForceRecord*>(base[j / bs])[j];
       c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
   }

@@ -559,8 +559,8 @@ void NeighbourList::bin_levels(const SphereState& s, std::vector<GridLevel>& lev
 }
 
 void NeighbourList::assign_ranges(const std::vector<GridLevel>& levels, int threads) {
-  // A sphere's thread is one byte (1 MB at 10^6 spheres).
-  if (threads < 1 || threads > 255) throw std::invalid_argument("packing engine: threads must be in [1, 255]");
+  // A sphere's thread takes two bytes (2 MB at 10^6 spheres): up to 65 536 threads, as --threads.
+  if (threads < 1 || threads > 65536) throw std::invalid_argument("packing engine: threads must be in [1, 65536]");
   const auto T = static_cast<std::size_t>(threads);
   ranges_.assign(T, {});
   thread_of_.resize(offset_.size() - 1);
@@ -583,7 +583,7 @@ void NeighbourList::assign_ranges(const std::vector<GridLevel>& levels, int thre
       }
       ranges_[t].push_back({cut, next});
       std::fill(thread_of_.begin() + static_cast<std::ptrdiff_t>(cut), thread_of_.begin() + static_cast<std::ptrdiff_t>(next),
-                static_cast<std::uint8_t>(t));
+                static_cast<std::uint16_t>(t));
       cut = next;
     }
   }

@@ -113,7 +113,7 @@ class NeighbourList {
   // (a single cut of the whole order gave the larger spheres, at its end, to the last thread;
   // bench/README.md, session 30). thread_of()[i] is the thread of sphere i.
   const std::vector<IndexRange>& ranges(int t) const { return ranges_[static_cast<std::size_t>(t)]; }
-  const std::uint8_t* thread_of() const { return thread_of_.data(); }
+  const std::uint16_t* thread_of() const { return thread_of_.data(); }
   int threads() const { return static_cast<int>(ranges_.size()); }
   const std::vector<std::size_t>& offsets() const { return offset_; }
   // Spheres per block of the force buffers' bookkeeping (ForceField): 32 KB of one array.
@@ -175,7 +175,7 @@ class NeighbourList {
   std::vector<std::size_t> offset_;
   std::vector<std::int32_t> neighbour_;
   std::vector<std::vector<IndexRange>> ranges_;  // per thread, one range per level
-  std::vector<std::uint8_t> thread_of_;           // the thread of each sphere
+  std::vector<std::uint16_t> thread_of_;          // the thread of each sphere
   std::vector<std::uint8_t> touched_;  // threads × blocks(), see touched()
   std::vector<float> x_ref_, y_ref_, z_ref_;
   double scale_ref_ = 0;
