@@ -30,22 +30,11 @@ FirePower CpuBackend::power(const SphereState& s, const NeighbourList& list) {
   {
     const int t = omp_get_thread_num();
     FirePower sum;  // the thread's ranges in order
-    for (const IndexRange& r : spheres_of(list, n, t)) {
-      const FirePower p = fire_power_range(r.begin, r.end, f, vx, vy, vz);
-      sum.P += p.P;
-      sum.vv += p.vv;
-      sum.aa += p.aa;
-      sum.ff += p.ff;
-    }
+    for (const IndexRange& r : spheres_of(list, n, t)) sum += fire_power_range(r.begin, r.end, f, vx, vy, vz);
     range_power_[static_cast<std::size_t>(t)] = sum;
   }
   FirePower sum;
-  for (const FirePower& p : range_power_) {
-    sum.P += p.P;
-    sum.vv += p.vv;
-    sum.aa += p.aa;
-    sum.ff += p.ff;
-  }
+  for (const FirePower& p : range_power_) sum += p;
   return sum;
 }
 

@@ -12,6 +12,13 @@ namespace resos::kernels {
 // FIRE's power pass sums: P = a·v, |v|², |a|², |F|² with a_i = F_i / m_i.
 struct FirePower {
   double P = 0, vv = 0, aa = 0, ff = 0;
+  FirePower& operator+=(const FirePower& o) {
+    P += o.P;
+    vv += o.vv;
+    aa += o.aa;
+    ff += o.ff;
+    return *this;
+  }
 };
 
 // Coefficients of the move pass: retreat x −= back·v, v ← keep·v, then

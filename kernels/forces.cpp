@@ -219,10 +219,9 @@ ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList&
   const RecordLoad records{sphere_.data()};
   const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
   // The thread's own spheres are written in the output f; another thread's sphere j in the
-  // record of its buffer that holds it (held, its block's base hoisted out of the loop).
+  // record of its buffer that holds it (held).
   ForceRecord* const f = f_.data();
   const std::uintptr_t* const base = block_base_[u].data();
-  constexpr std::size_t bs = NeighbourList::force_block;
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
   // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
   // sphere in a monodisperse packing) vectorise this way; per-sphere inner loops would not.
@@ -243,7 +242,7 @@ ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList&
       const auto j = static_cast<std::size_t>(bj[k]);
       ForceRecord& a = f[bi[k]];  // an owner is always the thread's own
       a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];
-      ForceRecord& c = own(j) ? f[j] : reinterpret_cast<ForceRecord*>(base[j / bs])[j];
+      ForceRecord& c = own(j) ? f[j] : *held(base, j);
       c.fx -= px[k]; c.fy -= py[k]; c.fz -= pz[k]; c.km += pk[k];
     }
   }
@@ -285,7 +284,7 @@ void ForceField::reduce_buffers(const NeighbourList& list, int t, int threads) {
     ForceRecord* sum = nullptr;
     for (int u = 0; u < threads; ++u) {
       if (!list.touched(u)[b]) continue;
-      ForceRecord* share = held(static_cast<std::size_t>(u), i0);
+      ForceRecord* share = held(block_base_[static_cast<std::size_t>(u)].data(), i0);
       if (sum) add_and_clear(sum, share, m);
       else sum = share;
     }

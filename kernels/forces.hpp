@@ -153,9 +153,9 @@ class ForceField {
   // not held).
   std::vector<std::vector<ForceRecord>> buffer_;
   std::vector<std::vector<std::uintptr_t>> block_base_;
-  // The record of thread t's buffer that holds sphere j (its block must be held).
-  ForceRecord* held(std::size_t t, std::size_t j) const {
-    return reinterpret_cast<ForceRecord*>(block_base_[t][j / NeighbourList::force_block]) + j;
+  // The record that holds sphere j in the buffer whose block bases are `base` (j's block held).
+  static ForceRecord* held(const std::uintptr_t* base, std::size_t j) {
+    return reinterpret_cast<ForceRecord*>(base[j / NeighbourList::force_block]) + j;
   }
   std::vector<ForceSums> part_;  // per-thread sums of one evaluation
   ForcePhaseTimes* times_ = nullptr;
