@@ -116,8 +116,10 @@ class NeighbourList {
   const std::uint16_t* thread_of() const { return thread_of_.data(); }
   int threads() const { return static_cast<int>(ranges_.size()); }
   const std::vector<std::size_t>& offsets() const { return offset_; }
-  // Spheres per block of the force buffers' bookkeeping (ForceField): 32 KB of one array.
-  static constexpr std::size_t force_block = 4096;
+  // Spheres per block of the force buffers' bookkeeping (ForceField): 16 KB of force records.
+  // A buffer holds whole blocks, so a thread that reaches a few of another's spheres holds
+  // their blocks: blocks of 4096 held 2–3× the spheres reached (bench/README.md, session 31).
+  static constexpr std::size_t force_block = 512;
   std::size_t blocks() const { return (offset_.size() + force_block - 2) / force_block; }
   // touched(t)[b] != 0 when one of thread t's pairs reaches a sphere of block b that is
   // another thread's: the blocks of its force buffer it can write (its own spheres it writes

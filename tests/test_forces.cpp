@@ -371,13 +371,14 @@ TEST_CASE("forces: a force field reused across lists and states gives a fresh on
 }
 
 TEST_CASE("forces: each thread's buffer holds only the blocks its pairs reach, with the same forces") {
-  // 80 000 spheres in the engine's spatial order (20 blocks of NeighbourList::force_block). A
+  // 80 000 spheres in the engine's spatial order (157 blocks of NeighbourList::force_block). A
   // buffer holds the blocks of other threads' spheres that its thread's pairs reach. Equal
   // spheres: a thread's neighbours lie near its own spheres, except where its slab of the box
-  // meets the next one's and, for thread 0, across the periodic boundary: a block or two each.
+  // meets the next one's and, for thread 0, across the periodic boundary: a few blocks each.
   // Size ratio 10: each thread has a slab of every level, so its pairs reach the other
-  // threads' spheres at its slabs' edges, a few blocks per level (0.56 n at two threads, 1.23 n
-  // at four; a single cut of the whole order held 0.44 n and 1.31 n).
+  // threads' spheres at its slabs' edges, a few blocks per level (0.17 n at two threads, 0.36 n
+  // at four; 0.56 n and 1.23 n with blocks of 4096, and a single cut of the whole order held
+  // 0.44 n and 1.31 n). At 16 threads the slabs are 5000 spheres thin: 0.69 n and 1.40 n.
   const std::size_t n = 80000;
   const std::vector<double> broad = log_uniform_radii(n, 1.0, 150);
   for (const bool equal : {true, false}) {
@@ -391,7 +392,7 @@ TEST_CASE("forces: each thread's buffer holds only the blocks its pairs reach, w
     one.compute(s, list1, 1);
     CHECK(one.buffered_spheres() == 0);
     CHECK(ForceField::reduced_spheres(list1, n, 1) == 0);
-    const auto limits = equal ? std::vector<std::pair<int, double>>{{2, 0.3}, {4, 0.5}} : std::vector<std::pair<int, double>>{{2, 0.6}, {4, 1.3}};
+    const auto limits = equal ? std::vector<std::pair<int, double>>{{2, 0.12}, {4, 0.25}, {16, 0.9}} : std::vector<std::pair<int, double>>{{2, 0.25}, {4, 0.5}, {16, 1.8}};
     for (const auto& [threads, most] : limits) {
       NeighbourList list(0.2);
       list.build(s, levels, threads);
