@@ -312,9 +312,11 @@ int main(int argc, char** argv) {
   for (int r = 0; r < o.repeat; ++r) sink += forces.compute(s, list, o.threads).energy;
   const double secs = seconds_since(t0) / o.repeat;
   const double pairs = static_cast<double>(list.pairs());
-  std::printf("{\"n\":%zu,\"threads\":%d,\"ratio\":%.0f,\"phi\":%.5f,\"pairs\":%.0f,\"pairs_per_sphere\":%.2f,\"force_ms\":%.3f,"
+  // The share of entries in contact: the evaluation scatters only those (forces.cpp).
+  const double contact_share = static_cast<double>(contacts(s, list)) / std::max(pairs, 1.0);
+  std::printf("{\"n\":%zu,\"threads\":%d,\"ratio\":%.0f,\"phi\":%.5f,\"pairs\":%.0f,\"pairs_per_sphere\":%.2f,\"contact_share\":%.3f,\"force_ms\":%.3f,"
               "\"pairs_per_second\":%.3e,\"pairs_per_second_per_core\":%.3e,\"build_ms\":%.2f,\"energy\":%.3e}\n",
-              o.n, o.threads, o.ratio, phi, pairs, pairs / static_cast<double>(o.n), 1e3 * secs, pairs / secs,
+              o.n, o.threads, o.ratio, phi, pairs, pairs / static_cast<double>(o.n), contact_share, 1e3 * secs, pairs / secs,
               pairs / secs / o.threads, 1e3 * build_s, sink / o.repeat);
   std::fflush(stdout);
   if (o.breakdown > 0) print_breakdown(o, by_radius);

@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -31,6 +33,7 @@ struct PairBlock {
   alignas(64) std::int32_t owner[size + pad];
   alignas(64) double ox[size + pad], oy[size + pad], oz[size + pad], orad[size + pad];
   alignas(64) double px[size], py[size], pz[size], pk[size];
+  alignas(64) std::uint32_t contact[size];  // the pairs in contact (k with pk[k] > 0), in order
   std::size_t first = 0;  // the block's first pair in the list
   std::size_t m = 0;      // pairs in the block
 };
@@ -61,6 +64,30 @@ std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offs
     }
   }
   return o - 1;
+}
+
+// The block's pairs k < m in contact (stiffness pk[k] != 0), in order, into `out`; returns
+// their count. Eight at a time with AVX-512: the lanes' mask compresses their indices into the
+// first lanes (GCC 12 does not vectorise the loop below, whose count is a chain; with it alone
+// the scatter of equal spheres was 1.02× slower, with the compress 0.92×: bench/README.md,
+// session 31). Other builds take the loop: the same indices.
+inline std::size_t compact_contacts(const double* pk, std::size_t m, std::uint32_t* out) {
+  std::size_t count = 0, k = 0;
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+  const __m256i step = _mm256_set1_epi32(8);
+  __m256i index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  for (; k + 8 <= m; k += 8) {
+    const __mmask8 hit = _mm512_cmp_pd_mask(_mm512_loadu_pd(pk + k), _mm512_setzero_pd(), _CMP_NEQ_UQ);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + count), _mm256_maskz_compress_epi32(hit, index));
+    count += static_cast<std::size_t>(__builtin_popcount(hit));
+    index = _mm256_add_epi32(index, step);
+  }
+#endif
+  for (; k < m; ++k) {
+    out[count] = static_cast<std::uint32_t>(k);
+    count += static_cast<std::size_t>(pk[k] != 0.0);
+  }
+  return count;
 }
 
 // Where the pair law reads a neighbour j's centre and radius: the 32-byte records (one cache
@@ -223,8 +250,9 @@ ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList&
   ForceRecord* const f = f_.data();
   const std::uintptr_t* const base = block_base_[u].data();
   // Two phases per block of pairs: (1) the pair law, vectorised over pairs (loads of the
-  // neighbours only); (2) scatter of ±F to both spheres, in order. Short lists (4–5 pairs per
-  // sphere in a monodisperse packing) vectorise this way; per-sphere inner loops would not.
+  // neighbours only); (2) scatter of the contacts' ±F to both spheres, in order. Short lists
+  // (4–5 pairs per sphere in a monodisperse packing) vectorise this way; per-sphere inner
+  // loops would not.
   PairBlock b;  // on this thread's stack
   const std::size_t* offset = list.offsets().data();
   std::size_t owner = rows.begin;
@@ -237,8 +265,11 @@ ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList&
     if (use_records_) block_law(b, bj, records, scale, inv_rc3, sums);
     else block_law(b, bj, arrays, scale, inv_rc3, sums);
     const double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
-    const std::size_t m = b.m;
-    for (std::size_t k = 0; k < m; ++k) {
+    // Only the contacts are scattered: a pair apart adds ±0, and a sum started at +0 never
+    // becomes −0, so no bit of any sum changes (tests/test_forces.cpp, "thread order").
+    const std::size_t m = compact_contacts(pk, b.m, b.contact);
+    for (std::size_t e = 0; e < m; ++e) {
+      const std::size_t k = b.contact[e];
       const auto j = static_cast<std::size_t>(bj[k]);
       ForceRecord& a = f[bi[k]];  // an owner is always the thread's own
       a.fx += px[k]; a.fy += py[k]; a.fz += pz[k]; a.km += pk[k];

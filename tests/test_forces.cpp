@@ -482,6 +482,9 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
         field.compute(s, list, threads);
         field.compute(s, list, threads);  // the second evaluation: the buffers start from zero again
         std::vector<std::vector<ForceRecord>> shares(static_cast<std::size_t>(threads), std::vector<ForceRecord>(n));
+        // Every pair of the list is summed here; the field scatters only the contacts, and the
+        // pairs apart (their ±0) must change no bit.
+        std::size_t apart = 0;
         for (int t = 0; t < threads; ++t) {
           std::vector<ForceRecord>& share = shares[static_cast<std::size_t>(t)];
           for (const IndexRange& rows : list.ranges(t))
@@ -492,6 +495,7 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
                                                pair_weight(s.radius[i], s.radius[j], inv_rc3));
               share[i].fx += q.fx; share[i].fy += q.fy; share[i].fz += q.fz; share[i].km += q.stiffness;
               share[j].fx -= q.fx; share[j].fy -= q.fy; share[j].fz -= q.fz; share[j].km += q.stiffness;
+              apart += q.stiffness == 0.0;
             }
         }
         std::vector<ForceRecord> expected(n);
@@ -522,6 +526,7 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
           contacts += b.km > 0;
         }
         CHECK(contacts > n / 2);
+        CHECK(apart > list.pairs() / 10);
         CHECK(differ == 0);
       }
     }
