@@ -2,7 +2,9 @@
 
 #include <omp.h>
 
+#if defined(__AVX512F__) && defined(__AVX512VL__)
 #include <immintrin.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -68,9 +70,9 @@ std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offs
 
 // The block's pairs k < m in contact (stiffness pk[k] != 0), in order, into `out`; returns
 // their count. Eight at a time with AVX-512: the lanes' mask compresses their indices into the
-// first lanes (GCC 12 does not vectorise the loop below, whose count is a chain; with it alone
-// the scatter of equal spheres was 1.02× slower, with the compress 0.92×: bench/README.md,
-// session 31). Other builds take the loop: the same indices.
+// first lanes. GCC 12 does not vectorise the loop below, whose count is a chain: with it alone
+// a packing of equal spheres took 1.02× the time of scattering every pair, with the compress
+// 0.92× (bench/README.md, session 31). Other builds take the loop: the same indices.
 inline std::size_t compact_contacts(const double* pk, std::size_t m, std::uint32_t* out) {
   std::size_t count = 0, k = 0;
 #if defined(__AVX512F__) && defined(__AVX512VL__)
