@@ -2,15 +2,12 @@
 
 #include <omp.h>
 
-#if defined(__AVX512F__) && defined(__AVX512VL__)
-#include <immintrin.h>
-#endif
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <ctime>
 
+#include "kernels/contact_compaction.hpp"
 #include "kernels/parallel.hpp"
 
 namespace resos::kernels {
@@ -66,30 +63,6 @@ std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offs
     }
   }
   return o - 1;
-}
-
-// The block's pairs k < m in contact (stiffness pk[k] != 0), in order, into `out`; returns
-// their count. Eight at a time with AVX-512: the lanes' mask compresses their indices into the
-// first lanes. GCC 12 does not vectorise the loop below, whose count is a chain: with it alone
-// a packing of equal spheres took 1.02× the time of scattering every pair, with the compress
-// 0.92× (bench/README.md, session 31). Other builds take the loop: the same indices.
-inline std::size_t compact_contacts(const double* pk, std::size_t m, std::uint32_t* out) {
-  std::size_t count = 0, k = 0;
-#if defined(__AVX512F__) && defined(__AVX512VL__)
-  const __m256i step = _mm256_set1_epi32(8);
-  __m256i index = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  for (; k + 8 <= m; k += 8) {
-    const __mmask8 hit = _mm512_cmp_pd_mask(_mm512_loadu_pd(pk + k), _mm512_setzero_pd(), _CMP_NEQ_UQ);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + count), _mm256_maskz_compress_epi32(hit, index));
-    count += static_cast<std::size_t>(__builtin_popcount(hit));
-    index = _mm256_add_epi32(index, step);
-  }
-#endif
-  for (; k < m; ++k) {
-    out[count] = static_cast<std::uint32_t>(k);
-    count += static_cast<std::size_t>(pk[k] != 0.0);
-  }
-  return count;
 }
 
 // Where the pair law reads a neighbour j's centre and radius: the 32-byte records (one cache

@@ -6,9 +6,11 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include "test_states.hpp"
+#include "kernels/contact_compaction.hpp"
 #include "kernels/engine.hpp"
 #include "kernels/fire.hpp"
 #include "kernels/forces.hpp"
@@ -531,4 +533,45 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
       }
     }
   }
+}
+
+TEST_CASE("forces: every form of the contacts' compaction this CPU runs gives the same indices") {
+  // Blocks of 0 to 520 pairs with no, some and all pairs in contact; −0 counts as apart, as in
+  // the scalar test pk != 0. Each vector form is called only where the CPU has its instructions.
+  std::mt19937_64 rng(7);
+  std::vector<double> pk(520);
+  std::vector<std::uint32_t> want(520), got(520);
+  int forms_run = 0, blocks = 0;
+  for (const double share : {0.0, 0.1, 0.58, 1.0})
+    for (std::size_t m = 0; m <= pk.size(); m += (m < 20 ? 1 : 37)) {
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      for (std::size_t k = 0; k < m; ++k) pk[k] = u(rng) < share ? 1.0 + u(rng) : (k % 3 == 0 ? -0.0 : 0.0);
+      const std::size_t count = compact_contacts_scalar(pk.data(), m, want.data());
+      std::size_t expected = 0;
+      for (std::size_t k = 0; k < m; ++k) expected += pk[k] != 0.0;
+      REQUIRE(count == expected);
+      for (std::size_t e = 0; e < count; ++e) REQUIRE(pk[want[e]] != 0.0);
+      for (std::size_t e = 1; e < count; ++e) REQUIRE(want[e - 1] < want[e]);
+      ++blocks;
+#if defined(RESOS_X86_COMPACTION)
+      if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt")) {
+        std::fill(got.begin(), got.end(), 0xFFFFFFFFu);
+        REQUIRE(compact_contacts_avx2(pk.data(), m, got.data()) == count);
+        CHECK(std::equal(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(count), got.begin()));
+        CHECK(std::all_of(got.begin() + static_cast<std::ptrdiff_t>(m), got.end(), [](std::uint32_t v) { return v == 0xFFFFFFFFu; }));
+        ++forms_run;
+      }
+      if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("popcnt")) {
+        std::fill(got.begin(), got.end(), 0xFFFFFFFFu);
+        REQUIRE(compact_contacts_avx512(pk.data(), m, got.data()) == count);
+        CHECK(std::equal(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(count), got.begin()));
+        CHECK(std::all_of(got.begin() + static_cast<std::ptrdiff_t>(m), got.end(), [](std::uint32_t v) { return v == 0xFFFFFFFFu; }));
+        ++forms_run;
+      }
+#endif
+      REQUIRE(compact_contacts(pk.data(), m, got.data()) == count);
+      CHECK(std::equal(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(count), got.begin()));
+    }
+  CHECK(blocks > 100);
+  MESSAGE("vector forms run: " << forms_run << " over " << blocks << " blocks");
 }
