@@ -22,7 +22,7 @@ double thread_cpu_seconds() {
 }
 
 // One block of the half list's pairs in flight: each pair's owner i with its centre and radius
-// (copied along the row, so that the pair law gathers only the neighbours j), and the force on
+// (copied along the row, so that the pair law loads only the neighbours j by index), and the force on
 // the owner and the contact stiffness of each pair, from the law (phase 1) to the scatter (phase 2).
 struct PairBlock {
   static constexpr std::size_t size = 512;
@@ -65,33 +65,22 @@ std::size_t fill_owners(PairBlock& b, std::size_t owner, const std::size_t* offs
   return o - 1;
 }
 
-// Where the pair law reads a neighbour j's centre and radius: the 32-byte records (one cache
-// line per neighbour, whose members GCC loads into the lanes one by one with scalar loads and
-// inserts), or the state's four arrays (four gathers, four lines). The same values either way,
-// so the same bits. The record is read through a reference: returned by value, GCC 12 gathered
-// its members in some builds (as slow as the arrays; bench/README.md, "One record per neighbour").
-struct RecordLoad {
-  const SphereRecord* sphere;
-  const SphereRecord& operator()(std::int32_t j) const { return sphere[j]; }
-};
-struct ArrayLoad {
-  const double *x, *y, *z, *radius;
-  SphereRecord operator()(std::int32_t j) const { return {x[j], y[j], z[j], radius[j]}; }
-};
-
 // Phase 1 of a block: the pair law of pairs [0, b.m), vectorised over pairs, into b.px … b.pk;
-// the sums go on from `sums`. Inlined by force: called out of line from accumulate_rows, the
+// the sums go on from `sums`. The neighbours' centres and radii come from the state's arrays,
+// which this file is compiled not to gather (kernels/CMakeLists.txt: GCC fills the lanes with
+// scalar loads and inserts). Inlined by force: called out of line from accumulate_rows, the
 // evaluation took 1.4× the time (bench/README.md, session 30).
-template <class Load>
-[[gnu::always_inline]] inline void block_law(PairBlock& b, const std::int32_t* bj, const Load& load, double scale, double inv_rc3, ForceSums& sums) {
+[[gnu::always_inline]] inline void block_law(PairBlock& b, const std::int32_t* bj, const SphereState& s, ForceSums& sums) {
+  const double scale = s.scale, inv_rc3 = inverse_cube(s.contact_radius);
+  const double *x = s.x.data(), *y = s.y.data(), *z = s.z.data(), *radius = s.radius.data();
   const double *ox = b.ox, *oy = b.oy, *oz = b.oz, *orad = b.orad;
   double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
   double energy = sums.energy, max_overlap = sums.max_overlap, force2 = sums.pair_force2;
   const std::size_t m = b.m;
 #pragma omp simd reduction(+ : energy, force2) reduction(max : max_overlap) aligned(ox, oy, oz, orad, px, py, pz, pk : 64)
   for (std::size_t k = 0; k < m; ++k) {
-    const auto& c = load(bj[k]);  // a reference to the record, or a temporary of the arrays' values
-    const PairForce q = overlap_pair(ox[k] - c.x, oy[k] - c.y, oz[k] - c.z, scale * (orad[k] + c.r), pair_weight(orad[k], c.r, inv_rc3));
+    const std::int32_t j = bj[k];
+    const PairForce q = overlap_pair(ox[k] - x[j], oy[k] - y[j], oz[k] - z[j], scale * (orad[k] + radius[j]), pair_weight(orad[k], radius[j], inv_rc3));
     energy += q.energy;
     max_overlap = std::max(max_overlap, q.delta);
     force2 += q.f * q.f;
@@ -116,11 +105,8 @@ ForceSums ForceField::compute(const SphereState& s, const NeighbourList& list, i
     const int t = omp_get_thread_num();
     if (timed && t == 0) clock[0] = thread_cpu_seconds();
     // Each thread zeroes its own spheres of the output, which no other thread writes (their
-    // buffers were zeroed by the last reduction); only the records' copy is shared before the pairs.
-    start_own(s, list, t);
-    if (use_records_) {
-#pragma omp barrier
-    }
+    // buffers were zeroed by the last reduction): nothing is shared before the pairs.
+    zero_own(list, t);
     if (timed && t == 0) clock[1] = thread_cpu_seconds();
     part_[static_cast<std::size_t>(t)] = accumulate(s, list, t);
     if (timed && t == 0) clock[2] = thread_cpu_seconds();
@@ -146,19 +132,12 @@ void ForceField::record_phases(const double* clock, double end) {
   ++times_->calls;
 }
 
-void ForceField::start_own(const SphereState& s, const NeighbourList& list, int t) {
-  for (const IndexRange& r : list.ranges(t)) {
-    if (use_records_)
-      for (std::size_t i = r.begin; i < r.end; ++i) sphere_[i] = {s.x[i], s.y[i], s.z[i], s.radius[i]};
-    zero_output(r.begin, r.end);
-  }
+void ForceField::zero_own(const NeighbourList& list, int t) {
+  for (const IndexRange& r : list.ranges(t)) zero_output(r.begin, r.end);
 }
 
 void ForceField::size_buffers(const NeighbourList& list, std::size_t n, int threads) {
   if (f_.size() != n) f_.assign(n, ForceRecord{});
-  use_records_ = n <= record_limit_;
-  if (use_records_) sphere_.resize(n);
-  else std::vector<SphereRecord>().swap(sphere_);
   const auto nt = static_cast<std::size_t>(threads);
   buffer_.resize(nt);
   block_base_.resize(nt);
@@ -216,10 +195,6 @@ template <class Own>
 ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList& list, IndexRange rows, int t, Own own,
                                       ForceSums sums) {
   const auto u = static_cast<std::size_t>(t);
-  const double scale = s.scale;
-  const double inv_rc3 = inverse_cube(s.contact_radius);
-  const RecordLoad records{sphere_.data()};
-  const ArrayLoad arrays{s.x.data(), s.y.data(), s.z.data(), s.radius.data()};
   // The thread's own spheres are written in the output f; another thread's sphere j in the
   // record of its buffer that holds it (held).
   ForceRecord* const f = f_.data();
@@ -237,8 +212,7 @@ ForceSums ForceField::accumulate_rows(const SphereState& s, const NeighbourList&
     owner = fill_owners(b, owner, offset, s);
     const std::int32_t* bi = b.owner;
     const std::int32_t* bj = list.neighbours() + b.first;
-    if (use_records_) block_law(b, bj, records, scale, inv_rc3, sums);
-    else block_law(b, bj, arrays, scale, inv_rc3, sums);
+    block_law(b, bj, s, sums);
     const double *px = b.px, *py = b.py, *pz = b.pz, *pk = b.pk;
     // Only the contacts are scattered: a pair apart adds ±0, and a sum started at +0 never
     // becomes −0, so no bit of any sum changes (tests/test_forces.cpp, "thread order").

@@ -21,12 +21,6 @@ struct alignas(32) ForceRecord {
   double fx = 0, fy = 0, fz = 0, km = 0;
 };
 
-// A sphere's centre and radius side by side (32 bytes): the pair law's loads of a neighbour
-// j touch one cache line instead of one in each of four arrays.
-struct alignas(32) SphereRecord {
-  double x, y, z, r;
-};
-
 // One component of each record, copied (tests and diagnostics): component(f, &ForceRecord::fx).
 inline std::vector<double> component(const std::vector<ForceRecord>& f, double ForceRecord::*c) {
   std::vector<double> out(f.size());
@@ -82,7 +76,7 @@ inline double inverse_cube(double contact_radius) {
 // CPU seconds thread 0 spent in the phases of ForceField::compute, summed over calls (the
 // benchmarks' breakdown of a step: bench_kernels --breakdown; waiting threads spin).
 struct ForcePhaseTimes {
-  double zero = 0;    // the output zeroed (and the spheres' records copied, where they are used)
+  double zero = 0;    // the output zeroed
   double pairs = 0;   // thread 0's pairs (pair law and scatter)
   double wait = 0;    // waiting for the other threads' pairs
   double reduce = 0;  // the private buffers added into the output
@@ -99,19 +93,6 @@ class ForceField {
   std::vector<double> fy() const { return component(f_, &ForceRecord::fy); }
   std::vector<double> fz() const { return component(f_, &ForceRecord::fz); }
   std::vector<double> stiffness() const { return component(f_, &ForceRecord::km); }
-  // Up to this many spheres the pair law reads a 32-byte copy of each sphere's centre and
-  // radius, made at each evaluation (32 bytes per sphere, at most 8 MB); above it the state's
-  // four arrays. The same bits either way. AVX-512 builds only: there the records' loads
-  // replace four gathers per 8 pairs (0.84× the evaluation at 10^5, packings of 2.5·10^5
-  // spheres 0.90–0.95×; at 4.4·10^5, out of cache, the copy ate the gain). AVX2 builds load
-  // either layout element by element, and the copy made them 1.05× slower (bench/README.md,
-  // "One record per neighbour").
-#if defined(__AVX512F__)
-  static constexpr std::size_t default_record_limit = std::size_t{1} << 18;
-#else
-  static constexpr std::size_t default_record_limit = 0;
-#endif
-  void set_record_limit(std::size_t n) { record_limit_ = n; }
   // Times of the phases accumulate into *t from now on (nullptr: not timed).
   void time_phases(ForcePhaseTimes* t) { times_ = t; }
   // Spheres the reduction reads for this list on this many threads: the blocks of other
@@ -127,8 +108,8 @@ class ForceField {
  private:
   // The output, the records and each thread's buffer sized for this list (its touched blocks).
   void size_buffers(const NeighbourList& list, std::size_t n, int threads);
-  // Thread t's own spheres: their records copied into sphere_ (use_records_), their output zeroed.
-  void start_own(const SphereState& s, const NeighbourList& list, int t);
+  // Thread t's own spheres of the output zeroed.
+  void zero_own(const NeighbourList& list, int t);
   // Thread t's pairs: its own spheres into the output, the other threads' into its buffer; its sums.
   ForceSums accumulate(const SphereState& s, const NeighbourList& list, int t);
   // The rows of `rows` (one of thread t's ranges), a block of pairs at a time; own(j) tells
@@ -143,9 +124,6 @@ class ForceField {
   void record_phases(const double* clock, double end);
 
   std::vector<ForceRecord> f_;
-  std::vector<SphereRecord> sphere_;  // the centres and radii, copied at each evaluation (use_records_)
-  std::size_t record_limit_ = default_record_limit;
-  bool use_records_ = false;
   // Per-thread buffers for the other threads' spheres (a thread writes its own in f_ directly):
   // thread t's holds the blocks its pairs reach there (NeighbourList::touched), one after the
   // other (32 B a sphere; empty on one thread). Sphere j of block b is record j of

@@ -419,38 +419,6 @@ TEST_CASE("forces: each thread's buffer holds only the blocks its pairs reach, w
   }
 }
 
-TEST_CASE("forces: the pair law reads the sphere records or the state's arrays with the same bits") {
-  // Size ratio 10 at φ 0.75 (thousands of overlapping pairs), 1 to 3 threads; one field switched
-  // between the two loads, and fields that only ever used one of them.
-  const std::vector<double> r = log_uniform_radii(2 * 4096 + 300, 1.0, 141);
-  const SphereState s = random_state_at(r, 0.75, 142);
-  for (int threads : {1, 2, 3}) {
-    std::vector<GridLevel> lv = make_levels(s.radius);
-    NeighbourList list(0.2);
-    list.build(s, lv, threads);
-    ForceField records, arrays, switched;
-    records.set_record_limit(r.size());  // on in every build (the default is 0 without AVX-512)
-    arrays.set_record_limit(0);
-    const ForceSums a = records.compute(s, list, threads);
-    const ForceSums b = arrays.compute(s, list, threads);
-    CHECK(a.energy > 0);
-    CHECK(a.energy == b.energy);
-    CHECK(a.max_overlap == b.max_overlap);
-    CHECK(a.pair_force2 == b.pair_force2);
-    CHECK(records.fx() == arrays.fx());
-    CHECK(records.fy() == arrays.fy());
-    CHECK(records.fz() == arrays.fz());
-    CHECK(records.stiffness() == arrays.stiffness());
-    for (std::size_t limit : {std::size_t{0}, r.size(), std::size_t{0}}) {
-      switched.set_record_limit(limit);
-      const ForceSums c = switched.compute(s, list, threads);
-      CHECK(c.energy == a.energy);
-      CHECK(switched.fx() == records.fx());
-      CHECK(switched.stiffness() == records.stiffness());
-    }
-  }
-}
-
 TEST_CASE("forces: an engine refuses spheres whose radii are not in ascending order") {
   // Its grid levels are ranges of ascending radii: a level's r_min and r_max would be wrong.
   const SphereState sorted = random_state_at({0.01, 0.01, 0.02, 0.02, 0.05, 0.1}, 0.3, 161);  // ascending
@@ -474,63 +442,59 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
     const std::size_t n = s.size();
     const double inv_rc3 = inverse_cube(s.contact_radius);
     for (const int threads : {1, 2, 3, 4}) {
-      for (const std::size_t record_limit : {ForceField::default_record_limit, std::size_t{0}}) {
-        CAPTURE(threads);
-        CAPTURE(record_limit);
-        NeighbourList list(0.2);
-        list.build(s, levels, threads);
-        ForceField field;
-        field.set_record_limit(record_limit);
-        field.compute(s, list, threads);
-        field.compute(s, list, threads);  // the second evaluation: the buffers start from zero again
-        std::vector<std::vector<ForceRecord>> shares(static_cast<std::size_t>(threads), std::vector<ForceRecord>(n));
-        // Every pair of the list is summed here; the field scatters only the contacts, and the
-        // pairs apart (their ±0) must change no bit.
-        std::size_t apart = 0;
-        for (int t = 0; t < threads; ++t) {
-          std::vector<ForceRecord>& share = shares[static_cast<std::size_t>(t)];
-          for (const IndexRange& rows : list.ranges(t))
-            for (std::size_t i = rows.begin; i < rows.end; ++i)
-            for (std::size_t k = list.begin(i); k < list.begin(i + 1); ++k) {
-              const auto j = static_cast<std::size_t>(list.neighbours()[k]);
-              const PairForce q = overlap_pair(s.x[i] - s.x[j], s.y[i] - s.y[j], s.z[i] - s.z[j], s.scale * (s.radius[i] + s.radius[j]),
-                                               pair_weight(s.radius[i], s.radius[j], inv_rc3));
-              share[i].fx += q.fx; share[i].fy += q.fy; share[i].fz += q.fz; share[i].km += q.stiffness;
-              share[j].fx -= q.fx; share[j].fy -= q.fy; share[j].fz -= q.fz; share[j].km += q.stiffness;
-              apart += q.stiffness == 0.0;
-            }
-        }
-        std::vector<ForceRecord> expected(n);
-        for (std::size_t i = 0; i < n; ++i) {
-          const int o = list.thread_of()[i];
-          bool first = true;
-          ForceRecord others{};
-          for (int u = 0; u < threads; ++u) {
-            if (u == o) continue;
-            const ForceRecord& p = shares[static_cast<std::size_t>(u)][i];
-            if (first) others = p;
-            else {
-              others.fx += p.fx; others.fy += p.fy; others.fz += p.fz; others.km += p.km;
-            }
-            first = false;
+      CAPTURE(threads);
+      NeighbourList list(0.2);
+      list.build(s, levels, threads);
+      ForceField field;
+      field.compute(s, list, threads);
+      field.compute(s, list, threads);  // the second evaluation: the buffers start from zero again
+      std::vector<std::vector<ForceRecord>> shares(static_cast<std::size_t>(threads), std::vector<ForceRecord>(n));
+      // Every pair of the list is summed here; the field scatters only the contacts, and the
+      // pairs apart (their ±0) must change no bit.
+      std::size_t apart = 0;
+      for (int t = 0; t < threads; ++t) {
+        std::vector<ForceRecord>& share = shares[static_cast<std::size_t>(t)];
+        for (const IndexRange& rows : list.ranges(t))
+          for (std::size_t i = rows.begin; i < rows.end; ++i)
+          for (std::size_t k = list.begin(i); k < list.begin(i + 1); ++k) {
+            const auto j = static_cast<std::size_t>(list.neighbours()[k]);
+            const PairForce q = overlap_pair(s.x[i] - s.x[j], s.y[i] - s.y[j], s.z[i] - s.z[j], s.scale * (s.radius[i] + s.radius[j]),
+                                             pair_weight(s.radius[i], s.radius[j], inv_rc3));
+            share[i].fx += q.fx; share[i].fy += q.fy; share[i].fz += q.fz; share[i].km += q.stiffness;
+            share[j].fx -= q.fx; share[j].fy -= q.fy; share[j].fz -= q.fz; share[j].km += q.stiffness;
+            apart += q.stiffness == 0.0;
           }
-          expected[i] = shares[static_cast<std::size_t>(o)][i];
-          if (!first) {
-            expected[i].fx += others.fx; expected[i].fy += others.fy;
-            expected[i].fz += others.fz; expected[i].km += others.km;
-          }
-        }
-        std::size_t differ = 0, contacts = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-          const ForceRecord& a = field.records()[i];
-          const ForceRecord& b = expected[i];
-          differ += a.fx != b.fx || a.fy != b.fy || a.fz != b.fz || a.km != b.km;
-          contacts += b.km > 0;
-        }
-        CHECK(contacts > n / 2);
-        CHECK(apart > list.pairs() / 10);
-        CHECK(differ == 0);
       }
+      std::vector<ForceRecord> expected(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        const int o = list.thread_of()[i];
+        bool first = true;
+        ForceRecord others{};
+        for (int u = 0; u < threads; ++u) {
+          if (u == o) continue;
+          const ForceRecord& p = shares[static_cast<std::size_t>(u)][i];
+          if (first) others = p;
+          else {
+            others.fx += p.fx; others.fy += p.fy; others.fz += p.fz; others.km += p.km;
+          }
+          first = false;
+        }
+        expected[i] = shares[static_cast<std::size_t>(o)][i];
+        if (!first) {
+          expected[i].fx += others.fx; expected[i].fy += others.fy;
+          expected[i].fz += others.fz; expected[i].km += others.km;
+        }
+      }
+      std::size_t differ = 0, contacts = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const ForceRecord& a = field.records()[i];
+        const ForceRecord& b = expected[i];
+        differ += a.fx != b.fx || a.fy != b.fy || a.fz != b.fz || a.km != b.km;
+        contacts += b.km > 0;
+      }
+      CHECK(contacts > n / 2);
+      CHECK(apart > list.pairs() / 10);
+      CHECK(differ == 0);
     }
   }
 }
