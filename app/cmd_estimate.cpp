@@ -552,13 +552,13 @@ void run_estimate(const EstimateArgs& a, const Estimator& estimator = estimate, 
   remove_automatic_resume(place);
 }
 
+#ifdef RESOS_HAVE_MPI
 // --jobs and --snapshots belong to one process; the ranks are the farm's parallelism.
 void check_farm_options(const EstimateArgs& a) {
   if (a.jobs > 1) throw std::invalid_argument("--jobs " + std::to_string(a.jobs) + ": not with MPI ranks (each rank packs one fraction at a time); use more ranks");
   if (!a.snapshots.empty()) throw std::invalid_argument("--snapshots: not with MPI ranks (the packings are made on other ranks); run one process");
 }
 
-#ifdef RESOS_HAVE_MPI
 // Under mpirun / srun (docs/cluster.md): one rank runs the estimate as today; with more, rank 0
 // farms the packings out and writes everything, the others only pack.
 void run_estimate_mpi(const EstimateArgs& a) {
