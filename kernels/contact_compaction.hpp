@@ -4,10 +4,11 @@
 // adds ±0 to each sum, which changes no sum started at +0.
 //
 // Three forms, the same indices: a branch-free loop (any build), and vector forms for AVX2 and
-// AVX-512, each compiled for its instruction set (and POPCNT) by a target attribute, so that the tests run
-// every form this CPU has whatever the build's flags. The loop's count is a chain that GCC 12
-// does not vectorise: alone it cost a packing of equal spheres 1.02× the time of scattering
-// every pair, where the AVX-512 form gave 0.92× (bench/README.md, session 31).
+// AVX-512, each compiled for its instruction set (and POPCNT) by a target attribute, so that
+// the tests run every form this CPU has whatever the build's flags. The loop's count is a
+// chain that GCC 12 does not vectorise: alone it cost a packing of equal spheres 1.02× the
+// time of scattering every pair, where the AVX-512 form gave 0.92× (bench/README.md, session
+// 31); in an AVX2 build the AVX2 form took packings to 0.93× the loop's time (session 32).
 // Every form writes only out[0, m).
 #include <cstddef>
 #include <cstdint>
