@@ -8,9 +8,12 @@ target_compile_options(resos_kernels PRIVATE -fno-math-errno -fno-trapping-math)
 # The pair law loads each neighbour's centre and radius by index. GCC vectorises those loads
 # as gathers (vgatherdpd), which on this Zen 5 took 1.2-1.3x the time of the scalar loads and
 # inserts it emits without them (bench/README.md, session 32). The same values, so the same bits.
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
-  set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS
-    "-mtune-ctrl=^use_gather_2parts,^use_gather_4parts,^use_gather")
+# Where the compiler knows the flag (GCC 12 and later on x86).
+include(CheckCXXCompilerFlag)
+set(RESOS_NO_GATHER_FLAG "-mtune-ctrl=^use_gather_2parts,^use_gather_4parts,^use_gather")
+check_cxx_compiler_flag("${RESOS_NO_GATHER_FLAG}" RESOS_HAVE_NO_GATHER_FLAG)
+if(RESOS_HAVE_NO_GATHER_FLAG)
+  set_source_files_properties(forces.cpp PROPERTIES COMPILE_OPTIONS "${RESOS_NO_GATHER_FLAG}")
 endif()
 if(RESOS_OFFLOAD)
   resos_enable_offload(resos_kernels)
