@@ -501,7 +501,21 @@ TEST_CASE("forces: on T threads each sphere sums the threads' shares in thread o
 
 TEST_CASE("forces: every form of the contacts' compaction this CPU runs gives the same indices") {
   // Blocks of 0 to 520 pairs with no, some and all pairs in contact; −0 counts as apart, as in
-  // the scalar test pk != 0. Each vector form is called only where the CPU has its instructions.
+  // the scalar test pk != 0. Each vector form is called only where the CPU has its instructions;
+  // the build's own choice (compact_contacts) always.
+  using Compaction = std::size_t (*)(const double*, std::size_t, std::uint32_t*);
+  struct Form {
+    const char* name;
+    bool runs;
+    Compaction compact;
+  };
+  const std::vector<Form> forms = {
+#if defined(RESOS_X86_COMPACTION)
+      {"avx2", __builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt"), compact_contacts_avx2},
+      {"avx512", __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("popcnt"),
+       compact_contacts_avx512},
+#endif
+      {"this build's", true, compact_contacts}};
   std::mt19937_64 rng(7);
   std::vector<double> pk(520);
   std::vector<std::uint32_t> want(520), got(520);
@@ -517,25 +531,17 @@ TEST_CASE("forces: every form of the contacts' compaction this CPU runs gives th
       for (std::size_t e = 0; e < count; ++e) REQUIRE(pk[want[e]] != 0.0);
       for (std::size_t e = 1; e < count; ++e) REQUIRE(want[e - 1] < want[e]);
       ++blocks;
-#if defined(RESOS_X86_COMPACTION)
-      if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt")) {
+      for (const Form& form : forms) {
+        if (!form.runs) continue;
+        CAPTURE(form.name);
+        CAPTURE(m);
         std::fill(got.begin(), got.end(), 0xFFFFFFFFu);
-        REQUIRE(compact_contacts_avx2(pk.data(), m, got.data()) == count);
+        REQUIRE(form.compact(pk.data(), m, got.data()) == count);
         CHECK(std::equal(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(count), got.begin()));
         CHECK(std::all_of(got.begin() + static_cast<std::ptrdiff_t>(m), got.end(), [](std::uint32_t v) { return v == 0xFFFFFFFFu; }));
         ++forms_run;
       }
-      if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("popcnt")) {
-        std::fill(got.begin(), got.end(), 0xFFFFFFFFu);
-        REQUIRE(compact_contacts_avx512(pk.data(), m, got.data()) == count);
-        CHECK(std::equal(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(count), got.begin()));
-        CHECK(std::all_of(got.begin() + static_cast<std::ptrdiff_t>(m), got.end(), [](std::uint32_t v) { return v == 0xFFFFFFFFu; }));
-        ++forms_run;
-      }
-#endif
-      REQUIRE(compact_contacts(pk.data(), m, got.data()) == count);
-      CHECK(std::equal(want.begin(), want.begin() + static_cast<std::ptrdiff_t>(count), got.begin()));
     }
   CHECK(blocks > 100);
-  MESSAGE("vector forms run: " << forms_run << " over " << blocks << " blocks");
+  MESSAGE("forms run: " << forms_run << " over " << blocks << " blocks");
 }
